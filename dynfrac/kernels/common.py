@@ -1,0 +1,132 @@
+"""Grid, state and boundary conditions shared by every backend.
+
+Arrays are indexed ``[j, i]`` with j along y (rows, ``ny``) and i along x
+(columns, ``nx``); node (j, i) sits at (x, y) = (i Δ, j Δ) relative to the
+lower-left node. Element (j, i) is the cell with corners (j, i), (j, i+1),
+(j+1, i), (j+1, i+1) — the paper's (p+½, q+½).
+
+Boundary conditions: the bottom and top rows are always *fixed* (grips: u
+held, v = 0, φ held). The left and right columns are each either
+``"fixed"`` (same) or ``"mirror"`` (∂_x = 0 for φ, u, v: the column is a copy
+of its interior neighbour after every update).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+FIXED = 0
+MIRROR = 1
+_BC_CODES = {"fixed": FIXED, "mirror": MIRROR}
+
+FIELDS = ("phi", "ux", "uy", "vx", "vy", "ax", "ay")
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A uniform square grid: ``nx`` × ``ny`` nodes of spacing ``spacing`` (ξ)."""
+
+    nx: int
+    ny: int
+    spacing: float = 0.2
+
+    def __post_init__(self):
+        if self.nx < 3 or self.ny < 3:
+            raise ValueError(f"grid: need at least 3 × 3 nodes, got {self.nx} × {self.ny}")
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.ny, self.nx)
+
+    @property
+    def nodes(self) -> int:
+        return self.nx * self.ny
+
+    @property
+    def width(self) -> float:
+        return (self.nx - 1) * self.spacing
+
+    @property
+    def height(self) -> float:
+        return (self.ny - 1) * self.spacing
+
+
+@dataclass(frozen=True)
+class Boundaries:
+    """Left/right column rules, ``"fixed"`` or ``"mirror"`` (rows are always fixed)."""
+
+    left: str = "fixed"
+    right: str = "fixed"
+
+    def __post_init__(self):
+        for side in ("left", "right"):
+            v = getattr(self, side)
+            if v not in _BC_CODES:
+                raise ValueError(f"boundaries.{side}: must be 'fixed' or 'mirror', got {v!r}")
+
+    @property
+    def codes(self) -> tuple[int, int]:
+        return _BC_CODES[self.left], _BC_CODES[self.right]
+
+
+@dataclass
+class State:
+    """The evolving fields, each of shape (ny, nx).
+
+    phi: phase field; ux, uy: displacement (ξ); vx, vy: velocity (c_s);
+    ax, ay: the previous step's acceleration a_{n−1} (needed by Beeman).
+    step: steps taken; dissipated: phase-field dissipation Σ 2D Δt so far (μξ²
+    per unit thickness).
+    """
+
+    phi: np.ndarray
+    ux: np.ndarray
+    uy: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+    ax: np.ndarray
+    ay: np.ndarray
+    step: int = 0
+    dissipated: float = 0.0
+    extra: dict = field(default_factory=dict)
+
+    @classmethod
+    def zeros(cls, grid: Grid, dtype=np.float64) -> "State":
+        z = lambda: np.zeros(grid.shape, dtype=dtype)  # noqa: E731
+        return cls(np.ones(grid.shape, dtype=dtype), z(), z(), z(), z(), z(), z())
+
+    @property
+    def dtype(self):
+        return self.phi.dtype
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: getattr(self, k) for k in FIELDS}
+
+    def copy(self) -> "State":
+        return State(
+            *(getattr(self, k).copy() for k in FIELDS),
+            step=self.step,
+            dissipated=self.dissipated,
+            extra=dict(self.extra),
+        )
+
+    def is_finite(self) -> bool:
+        return all(np.isfinite(getattr(self, k)).all() for k in FIELDS)
+
+
+@dataclass(frozen=True)
+class StepConstants:
+    """Scalars of one step, all dimensionless (see dynfrac.model.parameters)."""
+
+    dt: float
+    spacing: float
+    kappa: float
+    chi: float
+    e_c: float
+    g_delta: float
+    j_min: float
+
+    @classmethod
+    def from_params(cls, params, spacing: float, dt: float) -> "StepConstants":
+        return cls(dt, spacing, params.kappa, params.chi, params.ec, params.g_delta, params.j_min)

@@ -1,0 +1,187 @@
+"""Reference backend: the paper's scheme (§A.1–A.2) in vectorised NumPy.
+
+Written to be read against the paper, not for speed. Each function below is
+one equation of Appendix A; ``ReferenceStepper.step`` is §A.2 line by line.
+The pointwise constitutive law comes from ``dynfrac.model`` (applied to whole
+arrays by ``dynfrac.kernels.pointwise``).
+
+Arrays are (ny, nx) node arrays or (ny−1, nx−1) element arrays (see
+``dynfrac.kernels.common``).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
+from .common import FIXED, MIRROR, Boundaries, Grid, State, StepConstants
+from .pointwise import energy_on, stress_on
+
+
+def element_F(ux: np.ndarray, uy: np.ndarray, h: float):
+    """Deformation gradient at element centres, Eq. (A.5): corner differences averaged."""
+    inv = 0.5 / h
+    dxx = (ux[:-1, 1:] - ux[:-1, :-1]) + (ux[1:, 1:] - ux[1:, :-1])
+    dxy = (ux[1:, :-1] - ux[:-1, :-1]) + (ux[1:, 1:] - ux[:-1, 1:])
+    dyx = (uy[:-1, 1:] - uy[:-1, :-1]) + (uy[1:, 1:] - uy[1:, :-1])
+    dyy = (uy[1:, :-1] - uy[:-1, :-1]) + (uy[1:, 1:] - uy[:-1, 1:])
+    return 1.0 + dxx * inv, dxy * inv, dyx * inv, 1.0 + dyy * inv
+
+
+def corner_mean(a: np.ndarray) -> np.ndarray:
+    """Mean of the four corner nodes of every element, Eq. (A.7)."""
+    return 0.25 * (a[:-1, :-1] + a[:-1, 1:] + a[1:, :-1] + a[1:, 1:])
+
+
+def node_mean(E: np.ndarray) -> np.ndarray:
+    """Mean of the four elements around every interior node, Eq. (A.8); shape (ny−2, nx−2)."""
+    return 0.25 * (E[:-1, :-1] + E[:-1, 1:] + E[1:, :-1] + E[1:, 1:])
+
+
+def laplacian(a: np.ndarray, h: float) -> np.ndarray:
+    """5-point Laplacian at interior nodes, Eq. (A.9); shape (ny−2, nx−2)."""
+    return (a[1:-1, 2:] + a[1:-1, :-2] + a[2:, 1:-1] + a[:-2, 1:-1] - 4.0 * a[1:-1, 1:-1]) / (h * h)
+
+
+def divergence(Pxx, Pxy, Pyx, Pyy, h: float):
+    """∇·P at interior nodes from the four surrounding elements, Eq. (A.10)."""
+    inv = 0.5 / h
+
+    def div(Px, Py):
+        # Px: x-derivative part  (++ − −+ + +− − −−); Py: y-derivative part
+        dx = Px[1:, 1:] - Px[1:, :-1] + Px[:-1, 1:] - Px[:-1, :-1]
+        dy = Py[1:, 1:] - Py[:-1, 1:] + Py[1:, :-1] - Py[:-1, :-1]
+        return (dx + dy) * inv
+
+    return div(Pxx, Pxy), div(Pyx, Pyy)
+
+
+def _columns(new: np.ndarray, old: np.ndarray, bcs: Boundaries) -> None:
+    """Rows 0 and ny−1 are held; left/right columns held or mirrored."""
+    left, right = bcs.codes
+    new[0, :] = old[0, :]
+    new[-1, :] = old[-1, :]
+    if left == MIRROR:
+        new[1:-1, 0] = new[1:-1, 1]
+    else:
+        new[1:-1, 0] = old[1:-1, 0]
+    if right == MIRROR:
+        new[1:-1, -1] = new[1:-1, -2]
+    else:
+        new[1:-1, -1] = old[1:-1, -1]
+
+
+class ReferenceStepper:
+    """Advance a ``State`` by the scheme of §A.2 in vectorised NumPy.
+
+    Args:
+      params: model parameters; grid: the grid; dt: time step (ξ/c_s);
+      boundaries: column rules; damping: Kelvin damping η per column, shape
+      (nx,), applied as the force ρ f η ∇²v (None: no damping).
+    """
+
+    name = "reference"
+
+    def __init__(self, params: ModelParameters, grid: Grid, dt: float, boundaries: Boundaries | None = None,
+                 damping: np.ndarray | None = None, check_stability: bool = True):
+        if check_stability:
+            params.check_time_step(dt, grid.spacing)
+        self.params, self.grid, self.dt = params, grid, float(dt)
+        self.boundaries = boundaries or Boundaries()
+        self.const = StepConstants.from_params(params, grid.spacing, dt)
+        self.energy = ENERGIES[params.energy]
+        self.degr = DEGRADATIONS[params.degradation].fn.py_func
+        self.kin = KINETICS[params.kinetic].fn.py_func
+        self.damping = np.zeros(grid.nx) if damping is None else np.asarray(damping, dtype=np.float64)
+
+    # -- pieces -------------------------------------------------------------
+    def f_of(self, phi):
+        g, dg, _, _ = self.degr(phi)
+        return self.kin(g, dg, self.const.g_delta)
+
+    def force(self, ux, uy, g_e):
+        """∇·P(u, φ) at interior nodes with P = g_e ∂e/∂F at element centres."""
+        F = element_F(ux, uy, self.grid.spacing)
+        P = stress_on(self.energy, F, self.const.j_min)
+        return divergence(*(g_e * p for p in P), self.grid.spacing)
+
+    def step(self, s: State, nsteps: int = 1) -> State:
+        for _ in range(nsteps):
+            self._one(s)
+        return s
+
+    def _one(self, s: State) -> None:
+        c, h, dt = self.const, self.grid.spacing, self.dt
+        dtype = s.dtype
+        I = (slice(1, -1), slice(1, -1))  # interior nodes
+        phi0 = s.phi.astype(np.float64)
+        ux, uy = s.ux.astype(np.float64), s.uy.astype(np.float64)
+        vx, vy = s.vx.astype(np.float64), s.vy.astype(np.float64)
+        apx, apy = s.ax.astype(np.float64), s.ay.astype(np.float64)
+
+        # phase field: forward Euler, then irreversibility (∂tφ ≤ 0)
+        F = element_F(ux, uy, h)
+        e_node = node_mean(energy_on(self.energy, F, c.j_min))
+        g0, dg0, _, dw0 = self.degr(phi0[I])
+        f0, df0 = self.kin(g0, dg0, c.g_delta)
+        G = c.kappa * laplacian(phi0, h) - dg0 * e_node - dw0 * c.e_c + 0.5 * df0 * (vx[I] ** 2 + vy[I] ** 2)
+        phi1 = phi0.copy()
+        phi1[I] = np.minimum(phi0[I] + c.chi * dt * G, phi0[I])
+        _columns(phi1, phi0, self.boundaries)
+        phi1 = phi1.astype(dtype).astype(np.float64)  # stored precision
+        dphi = phi1[I] - phi0[I]
+        s.dissipated += float(np.sum(dphi * dphi)) * h * h / (c.chi * dt)
+
+        # displacement: modified Beeman, two force evaluations
+        g1, dg1, _, _ = self.degr(phi1)
+        f1 = self.kin(g1, dg1, c.g_delta)[0][I]
+        g_e = corner_mean(g1)
+        rate = (f1 - f0) / dt  # (f(φ_{n+1}) − f(φ_n))/Δt
+        eta = self.damping[1:-1][None, :]
+        damp_x, damp_y = eta * laplacian(vx, h), eta * laplacian(vy, h)
+        Fx, Fy = self.force(ux, uy, g_e)
+        anx = (Fx - rate * vx[I]) / f1 + damp_x
+        any_ = (Fy - rate * vy[I]) / f1 + damp_y
+        ux1, uy1 = ux.copy(), uy.copy()
+        ux1[I] = ux[I] + vx[I] * dt + (4.0 * anx - apx[I]) * dt * dt / 6.0
+        uy1[I] = uy[I] + vy[I] * dt + (4.0 * any_ - apy[I]) * dt * dt / 6.0
+        _columns(ux1, ux, self.boundaries)
+        _columns(uy1, uy, self.boundaries)
+        ux1, uy1 = ux1.astype(dtype).astype(np.float64), uy1.astype(dtype).astype(np.float64)
+        Fx1, Fy1 = self.force(ux1, uy1, g_e)
+        atx = (Fx1 - rate * vx[I]) / f1 + damp_x
+        aty = (Fy1 - rate * vy[I]) / f1 + damp_y
+        vx1, vy1 = vx.copy(), vy.copy()
+        vx1[I] = vx[I] + (5.0 * atx + 8.0 * anx - apx[I]) * dt / 12.0
+        vy1[I] = vy[I] + (5.0 * aty + 8.0 * any_ - apy[I]) * dt / 12.0
+        _columns(vx1, vx, self.boundaries)
+        _columns(vy1, vy, self.boundaries)
+        ax1, ay1 = apx.copy(), apy.copy()
+        ax1[I], ay1[I] = anx, any_
+        _columns(ax1, apx, self.boundaries)
+        _columns(ay1, apy, self.boundaries)
+
+        for name, arr in (("phi", phi1), ("ux", ux1), ("uy", uy1), ("vx", vx1), ("vy", vy1), ("ax", ax1), ("ay", ay1)):
+            getattr(s, name)[...] = arr
+        s.step += 1
+
+
+def discrete_energies(s: State, params: ModelParameters, grid: Grid) -> dict[str, float]:
+    """The discrete energies whose gradient the scheme is (per unit thickness, μξ²).
+
+    T = Σ_nodes ½ f(φ)|v|² Δ²; U_strain = Σ_elements g_e e(F_e) Δ²;
+    U_grad = Σ_edges ½ κ (φ_a − φ_b)²; U_w = Σ_nodes w(φ) e_c Δ².
+    """
+    h = grid.spacing
+    energy = ENERGIES[params.energy]
+    degr = DEGRADATIONS[params.degradation].fn.py_func
+    kin = KINETICS[params.kinetic].fn.py_func
+    phi = s.phi.astype(np.float64)
+    g, dg, w, _ = degr(phi)
+    f, _ = kin(g, dg, params.g_delta)
+    F = element_F(s.ux.astype(np.float64), s.uy.astype(np.float64), h)
+    E = energy_on(energy, F, params.j_min)
+    T = 0.5 * float(np.sum(f * (s.vx.astype(np.float64) ** 2 + s.vy.astype(np.float64) ** 2))) * h * h
+    U_strain = float(np.sum(corner_mean(g) * E)) * h * h
+    U_grad = 0.5 * params.kappa * float(np.sum(np.diff(phi, axis=0) ** 2) + np.sum(np.diff(phi, axis=1) ** 2))
+    U_w = float(np.sum(w)) * params.ec * h * h
+    return {"T": T, "U_strain": U_strain, "U_grad": U_grad, "U_w": U_w, "U": U_strain + U_grad + U_w}

@@ -1,0 +1,28 @@
+"""The physics, pointwise: strain energies, degradation functions, parameters."""
+from .degradation import DEGRADATIONS, KINETICS, DegradationSet, Kinetic
+from .energies import ENERGIES, StrainEnergy
+from .parameters import (
+    ModelParameters,
+    ParameterError,
+    StabilityLimits,
+    beeman_stability_constant,
+    delta_y_from_load,
+    sqrt_w_integral,
+    uniaxial_energy_density,
+)
+
+__all__ = [
+    "DEGRADATIONS",
+    "KINETICS",
+    "ENERGIES",
+    "DegradationSet",
+    "Kinetic",
+    "StrainEnergy",
+    "ModelParameters",
+    "ParameterError",
+    "StabilityLimits",
+    "beeman_stability_constant",
+    "delta_y_from_load",
+    "sqrt_w_integral",
+    "uniaxial_energy_density",
+]
