@@ -15,6 +15,24 @@ class BackendUnavailable(RuntimeError):
     """The requested backend cannot run on this machine."""
 
 
+def check_backend(backend: str) -> None:
+    """Raise BackendUnavailable (one line) if ``backend`` cannot run here; ValueError if unknown."""
+    if backend not in BACKENDS:
+        raise ValueError(f"run.backend: must be one of {list(BACKENDS)}, got {backend!r}")
+    if backend == "cuda":
+        try:
+            from numba import cuda
+        except ImportError as exc:
+            raise BackendUnavailable("backend 'cuda' needs numba-cuda: pip install 'dynfrac[cuda]'") from exc
+        try:
+            ok = cuda.is_available()
+        except Exception:  # noqa: BLE001 - any driver failure means unavailable
+            ok = False
+        if not ok:
+            raise BackendUnavailable("backend 'cuda': no CUDA GPU or driver found on this machine "
+                                     "(use --backend cpu)")
+
+
 def make_stepper(backend: str, params, grid: Grid, dt: float, boundaries: Boundaries | None = None,
                  damping=None, **kw):
     if backend == "cpu":
@@ -34,5 +52,5 @@ def make_stepper(backend: str, params, grid: Grid, dt: float, boundaries: Bounda
     raise ValueError(f"run.backend: must be one of {list(BACKENDS)}, got {backend!r}")
 
 
-__all__ = ["BACKENDS", "BackendUnavailable", "Boundaries", "FIELDS", "FIXED", "Grid", "MIRROR", "State",
+__all__ = ["BACKENDS", "BackendUnavailable", "check_backend", "Boundaries", "FIELDS", "FIXED", "Grid", "MIRROR", "State",
            "StepConstants", "make_stepper"]

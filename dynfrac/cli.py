@@ -1,0 +1,155 @@
+"""The ``dynfrac`` command.
+
+  dynfrac run [CONFIG] [--out DIR] [--set section.key=value ...] [--backend B] [--resume RUN] [--force]
+  dynfrac plot RUN
+  dynfrac info
+  dynfrac config            (the configuration reference, Markdown)
+
+Exit status: 0 done (or stopped by a rule), 2 bad input (one line on stderr,
+nothing written), 3 the run stopped on a non-finite or runaway state, 4 an
+output error (e.g. disk full; the last checkpoint is intact), 130 interrupted
+(a checkpoint was written; resume with --resume).
+"""
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import sys
+from pathlib import Path
+
+EXIT_OK, EXIT_INPUT, EXIT_STOPPED, EXIT_OUTPUT, EXIT_INTERRUPTED = 0, 2, 3, 4, 130
+
+
+def _err(msg: str) -> None:
+    print(f"dynfrac: error: {msg}", file=sys.stderr, flush=True)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="dynfrac", description="2D dynamic brittle fracture, Lagrangian phase field.")
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run a simulation (no CONFIG: the embedded default strip)")
+    r.add_argument("config", nargs="?", help="TOML configuration file")
+    r.add_argument("--out", help="run directory (default runs/run-<UTC time>)")
+    r.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a key")
+    r.add_argument("--backend", choices=["cpu", "reference", "cuda"], help="override run.backend")
+    r.add_argument("--resume", metavar="RUN", help="continue the run in directory RUN from its newest checkpoint")
+    r.add_argument("--force", action="store_true", help="resume even if the configuration changed")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    pl = sub.add_parser("plot", help="(re)draw the figures of a run directory")
+    pl.add_argument("run")
+    sub.add_parser("info", help="backends, versions, threads")
+    sub.add_parser("config", help="print the configuration reference (Markdown)")
+    return p
+
+
+def _cmd_run(a) -> int:
+    from .io import ConfigError, load_config
+
+    overrides = list(a.set)
+    if a.backend:
+        overrides.append(f"run.backend={a.backend!r}".replace("'", '"'))
+    if a.quiet:
+        overrides.append("run.progress=false")
+    try:
+        if a.resume:
+            run_dir = Path(a.resume)
+            src = a.config or (run_dir / "config.toml")
+            if not Path(src).is_file():
+                raise ConfigError(str(src), "no configuration to resume from (is RUN a dynfrac run directory?)")
+            cfg = load_config(src, overrides)
+            out = run_dir
+        else:
+            cfg = load_config(a.config, overrides)
+            out = Path(a.out) if a.out else Path("runs") / _dt.datetime.now(_dt.timezone.utc).strftime(
+                "run-%Y%m%d-%H%M%S")
+    except ConfigError as exc:
+        _err(str(exc))
+        return EXIT_INPUT
+    return _execute(cfg, out, resume=bool(a.resume), force=a.force)
+
+
+def _execute(cfg, out, resume=False, force=False) -> int:
+    from .io import CheckpointMismatch, ConfigMismatch, OutputError
+    from .kernels import BackendUnavailable
+    from .model import ParameterError
+    from .simulation import Simulation
+
+    try:
+        sim = Simulation(cfg, out, resume=resume, force=force, command_line=sys.argv)
+    except (ParameterError, BackendUnavailable, ConfigMismatch, FileExistsError) as exc:
+        _err(str(exc))
+        return EXIT_INPUT
+    except OutputError as exc:
+        _err(str(exc))
+        return EXIT_OUTPUT
+    print(f"dynfrac: run directory {out}", file=sys.stderr, flush=True)
+    try:
+        summary = sim.run()
+    except CheckpointMismatch as exc:
+        _err(str(exc))
+        return EXIT_INPUT
+    except OutputError as exc:
+        _err(f"{exc} — the run stopped; the last checkpoint in {out}/checkpoints is intact")
+        return EXIT_OUTPUT
+    st = summary["status"]
+    d = summary.get("d_over_H")
+    v = summary.get("v")
+    print(f"dynfrac: {st}: {summary['reason']}; step {summary['step']}, t = {summary['t']:.2f}, "
+          f"d/H = {d if d is None else round(d, 3)}, v/c_s = {v if v is None else round(v, 3)}, "
+          f"v_max = {summary.get('v_max', float('nan')):.3f}", file=sys.stderr)
+    if st in ("non-finite", "runaway"):
+        return EXIT_STOPPED
+    if st == "interrupted":
+        return EXIT_INTERRUPTED
+    return EXIT_OK
+
+
+def _cmd_plot(a) -> int:
+    from .plots import run_figures
+
+    if not (Path(a.run) / "config.toml").is_file():
+        _err(f"{a.run}: not a dynfrac run directory (no config.toml)")
+        return EXIT_INPUT
+    for p in run_figures(a.run):
+        print(p)
+    return EXIT_OK
+
+
+def _cmd_info(a) -> int:
+    import numba
+    import numpy
+
+    from . import __version__
+    from .kernels import BACKENDS, BackendUnavailable, check_backend
+
+    print(f"dynfrac {__version__}")
+    print(f"python {sys.version.split()[0]}, numpy {numpy.__version__}, numba {numba.__version__}")
+    print(f"threads: {numba.get_num_threads()} (numba), cores: {numba.config.NUMBA_NUM_THREADS}")
+    for b in BACKENDS:
+        try:
+            check_backend(b)
+            print(f"backend {b}: available")
+        except BackendUnavailable as exc:
+            print(f"backend {b}: unavailable ({exc})")
+    return EXIT_OK
+
+
+def _cmd_config(a) -> int:
+    from .io import describe_config
+
+    print(describe_config())
+    return EXIT_OK
+
+
+def main(argv=None) -> int:
+    a = _parser().parse_args(argv)
+    fn = {"run": _cmd_run, "plot": _cmd_plot, "info": _cmd_info, "config": _cmd_config}[a.command]
+    try:
+        return fn(a)
+    except KeyboardInterrupt:
+        _err("interrupted")
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

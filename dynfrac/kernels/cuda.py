@@ -1,0 +1,576 @@
+"""CUDA backend: the scheme of ``reference`` as two numba-cuda kernels per step.
+
+The state lives on the device for a whole ``step(state, nsteps)`` call: it is
+uploaded once at entry, advanced ``nsteps`` times without any host transfer,
+and downloaded once at exit. One step is two kernel launches (the launch
+boundary is the grid-wide synchronisation the scheme needs between the two
+force evaluations):
+
+* ``pass1``: F and e of every element from u_n, the φ update (forward Euler
+  + irreversibility), g(φ_{n+1}) averaged on elements, the first force
+  ∇·P(u_n, φ_{n+1}), a_n (stored in place of a_{n−1}), u_{n+1} and the
+  velocity's partial Beeman sum, and the block's share of Σ(Δφ)²;
+* ``pass2``: the second force ∇·P(u_{n+1}, φ_{n+1}) and v_{n+1}.
+
+Layout: one thread per interior node, 2-D blocks of ``block = (bx, by)``
+threads (x along the contiguous i axis). Each block stages its tile plus a
+halo in shared memory (u_n and φ_n with a 2-node halo, element energies,
+φ_{n+1}/g(φ_{n+1}) with a 1-node halo, element stresses), so every element
+quantity is computed once per block instead of once per neighbouring node.
+The arithmetic is float64 whatever the storage precision (as in the CPU
+backend); values are rounded to the storage dtype exactly where the
+reference rounds them (φ_{n+1}, u_{n+1}, v and a when stored).
+
+Device memory: φ, u_x, u_y, v_x, v_y as one (5, ny, nx) array, twice (the two
+buffers alternate between steps; rows 0 and ny−1 and 'fixed' columns are
+identical in both and never written), a_x, a_y as one (2, ny, nx) array
+updated in place, η per column, the step constants as a small float64 array
+(so a launch has six arguments), and one float64 partial sum of (Δφ)² per
+block, accumulated over the steps of a call (deterministic, no atomics) and
+summed on the host at exit.
+
+The pointwise physics is the ``@numba.njit`` scalar functions of
+``dynfrac.model``, called from the kernels (numba-cuda compiles them for the
+CUDA target); the kernels are built by a factory closing over the chosen
+functions and cached per (energy, degradation, kinetic, dtype, block).
+"""
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
+from . import BackendUnavailable
+from .common import MIRROR, Boundaries, Grid, State, StepConstants
+
+try:  # the simulator must be chosen (NUMBA_ENABLE_CUDASIM=1) before this import
+    import numba
+    from numba import cuda  # module global: the simulator swaps it inside kernels
+    _IMPORT_ERROR: Exception | None = None
+except Exception as exc:  # pragma: no cover - depends on the installation
+    cuda = None
+    _IMPORT_ERROR = exc
+
+DEFAULT_BLOCK = (32, 8)
+NODE_FIELDS = ("phi", "ux", "uy", "vx", "vy")  # the double-buffered (5, ny, nx) array, in this order
+# the step constants array passed to both kernels, in this order (left/right: 1.0 = mirror, 0.0 = fixed)
+CONSTANTS = ("dt", "spacing", "kappa", "chi", "e_c", "g_delta", "j_min", "left", "right")
+
+_KERNELS: dict = {}
+_SHARED_LIMIT = 48 * 1024  # static shared memory per block
+
+
+def shared_bytes(block) -> int:
+    """Static shared memory of pass 1 (the larger kernel) for a block shape, in bytes (float64 staging)."""
+    bx, by = int(block[0]), int(block[1])
+    return 8 * (3 * (by + 4) * (bx + 4) + 4 * (by + 2) * (bx + 2) + (by + 3) * (bx + 3) + 4 * (by + 1) * (bx + 1)
+                + bx * by)
+
+
+def check_block(block) -> tuple[int, int]:
+    """Validate a (bx, by) block shape; return it as ints."""
+    try:
+        bx, by = int(block[0]), int(block[1])
+    except (TypeError, ValueError, IndexError):
+        raise ValueError(f"cuda block: expected (bx, by), got {block!r}") from None
+    nt = bx * by
+    if bx < 1 or by < 1 or nt > 1024 or nt & (nt - 1):
+        raise ValueError(f"cuda block: bx·by must be a power of two ≤ 1024, got {bx}×{by}")
+    if shared_bytes((bx, by)) > _SHARED_LIMIT:
+        raise ValueError(f"cuda block: {bx}×{by} needs {shared_bytes((bx, by))} B of shared memory "
+                         f"(limit {_SHARED_LIMIT}); use a smaller block, e.g. 32×8")
+    return bx, by
+
+
+def simulator_enabled() -> bool:
+    """True when numba-cuda runs its CPU simulator (NUMBA_ENABLE_CUDASIM=1 before import)."""
+    if cuda is None:
+        return False
+    try:
+        from numba.cuda import config as _cfg
+    except ImportError:  # pragma: no cover - older layouts
+        from numba import config as _cfg
+    return bool(getattr(_cfg, "ENABLE_CUDASIM", 0))
+
+
+def ensure_available() -> None:
+    """Raise BackendUnavailable (one line, no chained traceback) unless a GPU or the simulator is usable."""
+    if cuda is None:
+        raise BackendUnavailable(f"backend 'cuda' is unavailable: numba-cuda cannot be imported ({_IMPORT_ERROR})")
+    if simulator_enabled():
+        return
+    try:
+        ok = bool(cuda.is_available())
+    except Exception:  # pragma: no cover - driver-dependent
+        ok = False
+    if not ok:
+        raise BackendUnavailable(
+            "backend 'cuda' is unavailable: no CUDA GPU or driver found (numba.cuda.is_available() is False; "
+            "set NUMBA_ENABLE_CUDASIM=1 before importing numba.cuda for the simulator)"
+        )
+
+
+# ---------------------------------------------------------------------------
+# kernel factory
+# ---------------------------------------------------------------------------
+def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
+    """The two step kernels for one constitutive choice, storage dtype and block shape."""
+    BX, BY = check_block(block)
+    NT = BX * BY
+    f64 = numba.float64
+    store = numba.float32 if np.dtype(dtype) == np.float32 else numba.float64
+    # shared-memory regions, relative to the tile origin (j0, i0); inclusive ranges
+    H4, W4 = BY + 4, BX + 4  # nodes    [-2, B+1]: u_n, φ_n
+    HE, WE = BY + 3, BX + 3  # elements [-2, B]:   e(F(u_n))
+    H2, W2 = BY + 2, BX + 2  # nodes    [-1, B]:   v_n, φ_{n+1}, g(φ_{n+1})
+    HS, WS = BY + 1, BX + 1  # elements [-1, B-1]: g_e ∂e/∂F
+
+    @cuda.jit(fastmath=False)
+    def pass1(s0, s1, acc, eta, cst, part):
+        """Pass 1 of one step: reads s0 (φ, u, v at n) and acc (a_{n−1}); writes s1 and acc (a_n)."""
+        tx = cuda.threadIdx.x
+        ty = cuda.threadIdx.y
+        tid = ty * BX + tx
+        ny = s0.shape[1]
+        nx = s0.shape[2]
+        i0 = 1 + cuda.blockIdx.x * BX
+        j0 = 1 + cuda.blockIdx.y * BY
+        dt = cst[0]
+        h = cst[1]
+        kappa = cst[2]
+        chi = cst[3]
+        e_c = cst[4]
+        g_delta = cst[5]
+        j_min = cst[6]
+        left_m = cst[7] > 0.5
+        right_m = cst[8] > 0.5
+        inv = 0.5 / h
+        h2 = h * h
+        chidt = chi * dt
+
+        sP0 = cuda.shared.array((H4, W4), f64)
+        sUx = cuda.shared.array((H4, W4), f64)
+        sUy = cuda.shared.array((H4, W4), f64)
+        sVx = cuda.shared.array((H2, W2), f64)
+        sVy = cuda.shared.array((H2, W2), f64)
+        sE = cuda.shared.array((HE, WE), f64)
+        sP1 = cuda.shared.array((H2, W2), f64)
+        sG1 = cuda.shared.array((H2, W2), f64)
+        sS = cuda.shared.array((4, HS, WS), f64)
+        sRed = cuda.shared.array(NT, f64)
+
+        # 1. u_n, φ_n on nodes [-2, B+1]; v_n on nodes [-1, B] (outside the grid: φ = 1, u = v = 0)
+        for k in range(tid, H4 * W4, NT):
+            r = k // W4
+            c = k - r * W4
+            j = j0 - 2 + r
+            i = i0 - 2 + c
+            if j >= 0 and j < ny and i >= 0 and i < nx:
+                sP0[r, c] = s0[0, j, i]
+                sUx[r, c] = s0[1, j, i]
+                sUy[r, c] = s0[2, j, i]
+            else:
+                sP0[r, c] = 1.0
+                sUx[r, c] = 0.0
+                sUy[r, c] = 0.0
+        for k in range(tid, H2 * W2, NT):
+            r = k // W2
+            c = k - r * W2
+            j = j0 - 1 + r
+            i = i0 - 1 + c
+            if j >= 0 and j < ny and i >= 0 and i < nx:
+                sVx[r, c] = s0[3, j, i]
+                sVy[r, c] = s0[4, j, i]
+            else:
+                sVx[r, c] = 0.0
+                sVy[r, c] = 0.0
+        cuda.syncthreads()
+
+        # 2. e(F(u_n)) on elements [-2, B]; element (r, c) has corner nodes (r..r+1, c..c+1) of region 1
+        for k in range(tid, HE * WE, NT):
+            r = k // WE
+            c = k - r * WE
+            a = sUx[r, c]
+            b = sUx[r, c + 1]
+            cc = sUx[r + 1, c]
+            d = sUx[r + 1, c + 1]
+            Fxx = 1.0 + ((b - a) + (d - cc)) * inv
+            Fxy = ((cc - a) + (d - b)) * inv
+            a = sUy[r, c]
+            b = sUy[r, c + 1]
+            cc = sUy[r + 1, c]
+            d = sUy[r + 1, c + 1]
+            Fyx = ((b - a) + (d - cc)) * inv
+            Fyy = 1.0 + ((cc - a) + (d - b)) * inv
+            sE[r, c] = energy_fn(Fxx, Fxy, Fyx, Fyy, j_min)
+        cuda.syncthreads()
+
+        # 3. φ_{n+1} (rounded to storage) on nodes [-1, B]; node (r, c) is (r+1, c+1) of region 1
+        for k in range(tid, H2 * W2, NT):
+            r = k // W2
+            c = k - r * W2
+            j = j0 - 1 + r
+            i = i0 - 1 + c
+            p = sP0[r + 1, c + 1]
+            if j >= 1 and j <= ny - 2 and i >= 1 and i <= nx - 2:
+                g, dg, w, dw = degr_fn(p)
+                f, df = kin_fn(g, dg, g_delta)
+                e_node = 0.25 * (sE[r, c] + sE[r, c + 1] + sE[r + 1, c] + sE[r + 1, c + 1])
+                lap = (sP0[r + 1, c + 2] + sP0[r + 1, c] + sP0[r + 2, c + 1] + sP0[r, c + 1] - 4.0 * p) / h2
+                vx = sVx[r, c]
+                vy = sVy[r, c]
+                G = kappa * lap - dg * e_node - dw * e_c + 0.5 * df * (vx * vx + vy * vy)
+                pn = p + chidt * G
+                if pn > p:
+                    pn = p
+                sP1[r, c] = f64(store(pn))
+            else:  # held rows/columns keep φ_n; mirrored columns are fixed up in stage 4
+                sP1[r, c] = p
+        cuda.syncthreads()
+
+        # 4. g(φ_{n+1}) on nodes [-1, B], mirrored columns taking their interior neighbour's φ_{n+1}
+        for k in range(tid, H2 * W2, NT):
+            r = k // W2
+            c = k - r * W2
+            j = j0 - 1 + r
+            i = i0 - 1 + c
+            p = sP1[r, c]
+            if j >= 1 and j <= ny - 2:
+                if i == 0 and left_m:
+                    p = sP1[r, c + 1]
+                elif i == nx - 1 and right_m:
+                    p = sP1[r, c - 1]
+            g, dg, w, dw = degr_fn(p)
+            sG1[r, c] = g
+        cuda.syncthreads()
+
+        # 5. g_e ∂e/∂F(u_n) on elements [-1, B-1]; corners: region-1 nodes (r+1.., c+1..), region-3 (r.., c..)
+        for k in range(tid, HS * WS, NT):
+            r = k // WS
+            c = k - r * WS
+            a = sUx[r + 1, c + 1]
+            b = sUx[r + 1, c + 2]
+            cc = sUx[r + 2, c + 1]
+            d = sUx[r + 2, c + 2]
+            Fxx = 1.0 + ((b - a) + (d - cc)) * inv
+            Fxy = ((cc - a) + (d - b)) * inv
+            a = sUy[r + 1, c + 1]
+            b = sUy[r + 1, c + 2]
+            cc = sUy[r + 2, c + 1]
+            d = sUy[r + 2, c + 2]
+            Fyx = ((b - a) + (d - cc)) * inv
+            Fyy = 1.0 + ((cc - a) + (d - b)) * inv
+            ge = 0.25 * (sG1[r, c] + sG1[r, c + 1] + sG1[r + 1, c] + sG1[r + 1, c + 1])
+            Pxx, Pxy, Pyx, Pyy = stress_fn(Fxx, Fxy, Fyx, Fyy, j_min)
+            sS[0, r, c] = ge * Pxx
+            sS[1, r, c] = ge * Pxy
+            sS[2, r, c] = ge * Pyx
+            sS[3, r, c] = ge * Pyy
+        cuda.syncthreads()
+
+        # 6. own node: first force, a_n, u_{n+1}, partial v_{n+1}, φ_{n+1}
+        j = j0 + ty
+        i = i0 + tx
+        d2 = 0.0
+        if j <= ny - 2 and i <= nx - 2:
+            dxx = sS[0, ty + 1, tx + 1] - sS[0, ty + 1, tx] + sS[0, ty, tx + 1] - sS[0, ty, tx]
+            dxy = sS[1, ty + 1, tx + 1] - sS[1, ty, tx + 1] + sS[1, ty + 1, tx] - sS[1, ty, tx]
+            dyx = sS[2, ty + 1, tx + 1] - sS[2, ty + 1, tx] + sS[2, ty, tx + 1] - sS[2, ty, tx]
+            dyy = sS[3, ty + 1, tx + 1] - sS[3, ty, tx + 1] + sS[3, ty + 1, tx] - sS[3, ty, tx]
+            fx = (dxx + dxy) * inv
+            fy = (dyx + dyy) * inv
+            p0 = sP0[ty + 2, tx + 2]
+            p1 = sP1[ty + 1, tx + 1]
+            g, dg, w, dw = degr_fn(p0)
+            f0, df0 = kin_fn(g, dg, g_delta)
+            g, dg, w, dw = degr_fn(p1)
+            f1, df1 = kin_fn(g, dg, g_delta)
+            rate = (f1 - f0) / dt
+            vx = sVx[ty + 1, tx + 1]
+            vy = sVy[ty + 1, tx + 1]
+            et = eta[i]
+            dmx = et * ((sVx[ty + 1, tx + 2] + sVx[ty + 1, tx] + sVx[ty + 2, tx + 1] + sVx[ty, tx + 1] - 4.0 * vx) / h2)
+            dmy = et * ((sVy[ty + 1, tx + 2] + sVy[ty + 1, tx] + sVy[ty + 2, tx + 1] + sVy[ty, tx + 1] - 4.0 * vy) / h2)
+            anx = (fx - rate * vx) / f1 + dmx
+            any_ = (fy - rate * vy) / f1 + dmy
+            apx = f64(acc[0, j, i])
+            apy = f64(acc[1, j, i])
+            ux1 = store(sUx[ty + 2, tx + 2] + vx * dt + (4.0 * anx - apx) * dt * dt / 6.0)
+            uy1 = store(sUy[ty + 2, tx + 2] + vy * dt + (4.0 * any_ - apy) * dt * dt / 6.0)
+            # v_{n+1} = v_n + (5 ã + 8 a_n − a_{n−1}) Δt/12, ã = ∇·P_{n+1}/f1 + (a_n − ∇·P_n/f1);
+            # pass 2 adds the ∇·P_{n+1} term
+            vx1 = store(vx + (5.0 * (anx - fx / f1) + 8.0 * anx - apx) * dt / 12.0)
+            vy1 = store(vy + (5.0 * (any_ - fy / f1) + 8.0 * any_ - apy) * dt / 12.0)
+            ph = store(p1)
+            s1[0, j, i] = ph
+            s1[1, j, i] = ux1
+            s1[2, j, i] = uy1
+            s1[3, j, i] = vx1
+            s1[4, j, i] = vy1
+            acc[0, j, i] = anx
+            acc[1, j, i] = any_
+            if i == 1 and left_m:
+                s1[0, j, 0] = ph
+                s1[1, j, 0] = ux1
+                s1[2, j, 0] = uy1
+                acc[0, j, 0] = anx
+                acc[1, j, 0] = any_
+            if i == nx - 2 and right_m:
+                s1[0, j, nx - 1] = ph
+                s1[1, j, nx - 1] = ux1
+                s1[2, j, nx - 1] = uy1
+                acc[0, j, nx - 1] = anx
+                acc[1, j, nx - 1] = any_
+            dd = p1 - p0
+            d2 = dd * dd
+
+        # 7. the block's Σ(Δφ)², tree-reduced in a fixed order, accumulated in its own slot
+        sRed[tid] = d2
+        cuda.syncthreads()
+        half = NT // 2
+        while half > 0:
+            if tid < half:
+                sRed[tid] += sRed[tid + half]
+            cuda.syncthreads()
+            half //= 2
+        if tid == 0:
+            bid = cuda.blockIdx.y * cuda.gridDim.x + cuda.blockIdx.x
+            part[bid] += sRed[0]
+
+    @cuda.jit(fastmath=False)
+    def pass2(s1, cst):
+        """Pass 2 of one step: the second force from s1 (φ_{n+1}, u_{n+1}); completes v_{n+1} in s1."""
+        tx = cuda.threadIdx.x
+        ty = cuda.threadIdx.y
+        tid = ty * BX + tx
+        ny = s1.shape[1]
+        nx = s1.shape[2]
+        i0 = 1 + cuda.blockIdx.x * BX
+        j0 = 1 + cuda.blockIdx.y * BY
+        dt = cst[0]
+        h = cst[1]
+        g_delta = cst[5]
+        j_min = cst[6]
+        left_m = cst[7] > 0.5
+        right_m = cst[8] > 0.5
+        inv = 0.5 / h
+        c5 = 5.0 * dt / 12.0
+
+        sUx = cuda.shared.array((H2, W2), f64)
+        sUy = cuda.shared.array((H2, W2), f64)
+        sP = cuda.shared.array((H2, W2), f64)
+        sG = cuda.shared.array((H2, W2), f64)
+        sS = cuda.shared.array((4, HS, WS), f64)
+
+        # 1. u_{n+1}, φ_{n+1}, g(φ_{n+1}) on nodes [-1, B]
+        for k in range(tid, H2 * W2, NT):
+            r = k // W2
+            c = k - r * W2
+            j = j0 - 1 + r
+            i = i0 - 1 + c
+            if j >= 0 and j < ny and i >= 0 and i < nx:
+                p = f64(s1[0, j, i])
+                sUx[r, c] = s1[1, j, i]
+                sUy[r, c] = s1[2, j, i]
+            else:
+                p = 1.0
+                sUx[r, c] = 0.0
+                sUy[r, c] = 0.0
+            sP[r, c] = p
+            g, dg, w, dw = degr_fn(p)
+            sG[r, c] = g
+        cuda.syncthreads()
+
+        # 2. g_e ∂e/∂F(u_{n+1}) on elements [-1, B-1]; corners (r.., c..) of region 1
+        for k in range(tid, HS * WS, NT):
+            r = k // WS
+            c = k - r * WS
+            a = sUx[r, c]
+            b = sUx[r, c + 1]
+            cc = sUx[r + 1, c]
+            d = sUx[r + 1, c + 1]
+            Fxx = 1.0 + ((b - a) + (d - cc)) * inv
+            Fxy = ((cc - a) + (d - b)) * inv
+            a = sUy[r, c]
+            b = sUy[r, c + 1]
+            cc = sUy[r + 1, c]
+            d = sUy[r + 1, c + 1]
+            Fyx = ((b - a) + (d - cc)) * inv
+            Fyy = 1.0 + ((cc - a) + (d - b)) * inv
+            ge = 0.25 * (sG[r, c] + sG[r, c + 1] + sG[r + 1, c] + sG[r + 1, c + 1])
+            Pxx, Pxy, Pyx, Pyy = stress_fn(Fxx, Fxy, Fyx, Fyy, j_min)
+            sS[0, r, c] = ge * Pxx
+            sS[1, r, c] = ge * Pxy
+            sS[2, r, c] = ge * Pyx
+            sS[3, r, c] = ge * Pyy
+        cuda.syncthreads()
+
+        # 3. own node: v_{n+1} += 5Δt/12 ∇·P_{n+1}/f1
+        j = j0 + ty
+        i = i0 + tx
+        if j <= ny - 2 and i <= nx - 2:
+            dxx = sS[0, ty + 1, tx + 1] - sS[0, ty + 1, tx] + sS[0, ty, tx + 1] - sS[0, ty, tx]
+            dxy = sS[1, ty + 1, tx + 1] - sS[1, ty, tx + 1] + sS[1, ty + 1, tx] - sS[1, ty, tx]
+            dyx = sS[2, ty + 1, tx + 1] - sS[2, ty + 1, tx] + sS[2, ty, tx + 1] - sS[2, ty, tx]
+            dyy = sS[3, ty + 1, tx + 1] - sS[3, ty, tx + 1] + sS[3, ty + 1, tx] - sS[3, ty, tx]
+            g, dg, w, dw = degr_fn(sP[ty + 1, tx + 1])
+            f1, df1 = kin_fn(g, dg, g_delta)
+            vx1 = store(f64(s1[3, j, i]) + c5 * ((dxx + dxy) * inv / f1))
+            vy1 = store(f64(s1[4, j, i]) + c5 * ((dyx + dyy) * inv / f1))
+            s1[3, j, i] = vx1
+            s1[4, j, i] = vy1
+            if i == 1 and left_m:
+                s1[3, j, 0] = vx1
+                s1[4, j, 0] = vy1
+            if i == nx - 2 and right_m:
+                s1[3, j, nx - 1] = vx1
+                s1[4, j, nx - 1] = vy1
+
+    return pass1, pass2
+
+
+def get_kernels(params: ModelParameters, dtype, block=DEFAULT_BLOCK):
+    """The (pass1, pass2) kernels for params' energy/degradation/kinetic, cached."""
+    key = (params.energy, params.degradation, params.kinetic, np.dtype(dtype).str, tuple(int(b) for b in block),
+           simulator_enabled())
+    k = _KERNELS.get(key)
+    if k is None:
+        en = ENERGIES[params.energy]
+        k = _build(en.energy, en.stress, DEGRADATIONS[params.degradation].fn, KINETICS[params.kinetic].fn,
+                   dtype, block)
+        _KERNELS[key] = k
+    return k
+
+
+# ---------------------------------------------------------------------------
+# stepper
+# ---------------------------------------------------------------------------
+class DeviceState:
+    """A State resident on the device: two (5, ny, nx) node buffers, a (2, ny, nx) acceleration array.
+
+    ``cur`` indexes the buffer holding the current φ, u, v; ``part`` the per-block Σ(Δφ)² since upload.
+    """
+
+    def __init__(self, bufs, acc, part, dtype, step, dissipated):
+        self.bufs, self.acc, self.part = bufs, acc, part
+        self.cur = 0
+        self.dtype = np.dtype(dtype)
+        self.step = step
+        self.dissipated = dissipated  # host value at upload; the device part is added at download
+
+
+class CudaStepper:
+    """Advance a ``State`` on a CUDA GPU (same arguments as ReferenceStepper/CpuStepper).
+
+    Extra keyword: ``block`` = (bx, by) threads per block (bx·by a power of two; default 32 × 8).
+    ``step(state, nsteps)`` uploads once, runs all steps on the device, downloads once;
+    ``upload``/``advance``/``download`` expose the three parts (e.g. for timing).
+    """
+
+    name = "cuda"
+
+    def __init__(self, params: ModelParameters, grid: Grid, dt: float, boundaries: Boundaries | None = None,
+                 damping: np.ndarray | None = None, check_stability: bool = True, block=DEFAULT_BLOCK):
+        ensure_available()
+        if check_stability:
+            params.check_time_step(dt, grid.spacing)
+        self.params, self.grid, self.dt = params, grid, float(dt)
+        self.boundaries = boundaries or Boundaries()
+        self.const = StepConstants.from_params(params, grid.spacing, dt)
+        self.block = check_block(block)
+        damping = np.zeros(grid.nx) if damping is None else np.ascontiguousarray(damping, dtype=np.float64)
+        if damping.shape != (grid.nx,):
+            raise ValueError(f"damping: expected shape ({grid.nx},), got {damping.shape}")
+        self.damping = damping
+        self.griddim = (math.ceil((grid.nx - 2) / self.block[0]), math.ceil((grid.ny - 2) / self.block[1]))
+        self.nblocks = self.griddim[0] * self.griddim[1]
+        c = self.const
+        left, right = self.boundaries.codes
+        cst = np.array([c.dt, c.spacing, c.kappa, c.chi, c.e_c, c.g_delta, c.j_min,
+                        float(left == MIRROR), float(right == MIRROR)], dtype=np.float64)
+        self._sim = simulator_enabled()
+        self._d_eta = cuda.to_device(self.damping)
+        self._d_cst = cuda.to_device(cst)
+        self._launch: dict = {}
+
+    # -- device residency ----------------------------------------------------
+    def _check(self, s: State) -> np.dtype:
+        dtype = np.dtype(s.dtype)
+        if dtype not in (np.float32, np.float64):
+            raise TypeError(f"cuda backend: state dtype must be float32 or float64, got {dtype}")
+        for k in NODE_FIELDS + ("ax", "ay"):
+            a = getattr(s, k)
+            if a.shape != self.grid.shape or a.dtype != dtype:
+                raise ValueError(f"state.{k}: expected {self.grid.shape} {dtype}, got {a.shape} {a.dtype}")
+        return dtype
+
+    def upload(self, s: State) -> DeviceState:
+        """Copy ``s`` to the device (one host→device transfer per array kind)."""
+        dtype = self._check(s)
+        host = np.stack([getattr(s, k) for k in NODE_FIELDS])
+        b0 = cuda.to_device(host)
+        b1 = cuda.device_array_like(b0)
+        b1.copy_to_device(b0)  # device→device: held rows/columns identical in both buffers
+        acc = cuda.to_device(np.stack([s.ax, s.ay]))
+        part = cuda.to_device(np.zeros(self.nblocks, dtype=np.float64))
+        return DeviceState([b0, b1], acc, part, dtype, s.step, s.dissipated)
+
+    def _launchers(self, ds: DeviceState):
+        key = ds.dtype.str
+        L = self._launch.get(key)
+        if L is None:
+            k1, k2 = get_kernels(self.params, ds.dtype, self.block)
+            b0, b1 = ds.bufs
+            a1 = (b0, b1, ds.acc, self._d_eta, self._d_cst, ds.part)
+            a2 = (b1, self._d_cst)
+            if not self._sim:
+                try:  # compile once for these argument types; launches then skip type dispatch
+                    k1, k2 = k1.specialize(*a1), k2.specialize(*a2)
+                except Exception:  # pragma: no cover - fall back to the plain dispatcher
+                    pass
+                with warnings.catch_warnings():  # small grids: the low-occupancy warning is expected
+                    warnings.simplefilter("ignore")
+                    k1, k2 = k1[self.griddim, self.block], k2[self.griddim, self.block]
+            L = (k1, k2)
+            self._launch[key] = L
+        return L
+
+    def advance(self, ds: DeviceState, nsteps: int = 1) -> DeviceState:
+        """Advance the device state ``nsteps`` steps; asynchronous (no host transfer, no sync)."""
+        k1, k2 = self._launchers(ds)
+        acc, eta, cst, part = ds.acc, self._d_eta, self._d_cst, ds.part
+        g, b = self.griddim, self.block
+        for _ in range(int(nsteps)):
+            s0, s1 = ds.bufs[ds.cur], ds.bufs[1 - ds.cur]
+            if self._sim:  # the simulator's kernel objects hold one launch configuration at a time
+                k1[g, b](s0, s1, acc, eta, cst, part)
+                k2[g, b](s1, cst)
+            else:
+                k1(s0, s1, acc, eta, cst, part)
+                k2(s1, cst)
+            ds.cur = 1 - ds.cur
+            ds.step += 1
+        return ds
+
+    def download(self, ds: DeviceState, s: State) -> State:
+        """Copy the device state back into ``s``'s arrays (in place) and update step and dissipated."""
+        host = ds.bufs[ds.cur].copy_to_host()
+        a = ds.acc.copy_to_host()
+        red = ds.part.copy_to_host()
+        for n, k in enumerate(NODE_FIELDS):
+            getattr(s, k)[...] = host[n]
+        s.ax[...] = a[0]
+        s.ay[...] = a[1]
+        c = self.const
+        s.step = ds.step
+        s.dissipated = ds.dissipated + float(np.sum(red)) * c.spacing * c.spacing / (c.chi * c.dt)
+        return s
+
+    def step(self, s: State, nsteps: int = 1) -> State:
+        if nsteps <= 0:
+            return s
+        ds = self.upload(s)
+        self.advance(ds, nsteps)
+        return self.download(ds, s)

@@ -1,0 +1,370 @@
+"""The run loop: steps in ticks on the backend, diagnostics, output and
+checkpoints between ticks, stopping rules, progress.
+
+A tick is ``output.timeseries_every`` steps. After each tick the loop
+locates the tip, applies the treadmill and the damping profile, appends a
+row to ``timeseries.csv``, writes field snapshots and checkpoints on their
+schedules, and checks the stopping rules. Everything between ticks is a
+deterministic function of the state, so a run resumed from any checkpoint
+reproduces the uninterrupted run bit for bit.
+
+Usage::
+
+    from dynfrac import Simulation, load_config
+    sim = Simulation(load_config("my.toml"), "runs/my")
+    summary = sim.run()            # or Simulation(..., resume=True).run()
+"""
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import time as _time
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .diagnostics.tip import locate_tip, smoothed_velocity
+from .io import (
+    FieldWriter,
+    RunDirectory,
+    TimeseriesWriter,
+    atomic_write_bytes,
+    config_hash,
+    load_latest_checkpoint,
+    save_checkpoint,
+    truncate_timeseries,
+)
+from .kernels import check_backend, make_stepper
+from .kernels.reference import discrete_energies
+from .setups import build_setup
+
+VELOCITY_WINDOW = 1.0  # ξ/c_s: the tip speed is the least-squares slope of x_tip(t) over this window
+RUNAWAY_SPEED = 50.0  # c_s: |v| above this anywhere is a runaway state
+TIMESERIES_COLUMNS = ["step", "t", "x_tip", "y_tip", "v", "d_over_H", "x_offset", "T", "U", "U_strain",
+                      "dissipated", "E_total", "max_speed", "min_phi"]
+
+
+class RunStopped(Exception):
+    """The run ended abnormally (non-finite state, runaway); ``status`` says how."""
+
+    def __init__(self, status: str, message: str):
+        super().__init__(message)
+        self.status = status
+
+
+class _Signals:
+    """Defer SIGINT/SIGTERM to the next tick boundary so the state is never half-updated."""
+
+    def __init__(self):
+        self.received: int | None = None
+        self._old = {}
+
+    def __enter__(self):
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._old[sig] = signal.signal(sig, self._handle)
+            except ValueError:  # not the main thread
+                pass
+        return self
+
+    def _handle(self, signum, frame):
+        if self.received is not None:  # second signal: give up at once
+            raise KeyboardInterrupt
+        self.received = signum
+
+    def __exit__(self, *exc):
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+
+class Simulation:
+    """One run of a validated configuration into a run directory.
+
+    Args:
+      config: a ``dynfrac.io.Config``.
+      out: run directory (created after validation; None = no output at all,
+        for use from Python: the state stays in ``self.state``).
+      backend: override ``run.backend``.
+      resume: continue from the newest good checkpoint in ``out``.
+      force: resume even if the configuration's hash differs.
+      log: callable for one-line messages (default: print to stderr).
+    """
+
+    def __init__(self, config, out: str | Path | None = None, *, backend: str | None = None, resume: bool = False,
+                 force: bool = False, log=None, command_line=None):
+        self.cfg = config
+        self.log = log or (lambda m: print(m, file=sys.stderr, flush=True))
+        self.backend = backend or config.run.backend
+        self.params = config.model_params()
+        self.setup = build_setup(config)
+        self.grid = self.setup.grid
+        self.dt = config.time.dt
+        self.dtype = np.dtype(config.run.dtype)
+        self.every = config.output.timeseries_every
+        self.resume, self.force = resume, force
+        check_backend(self.backend)
+        self.rundir = RunDirectory.create(out, config, command_line, force=force) if out is not None else None
+        self.hash = config_hash(config)
+        if config.run.threads:
+            import numba
+
+            numba.set_num_threads(min(config.run.threads, numba.config.NUMBA_NUM_THREADS))
+        self.state = None
+        self.relax_report = None
+        self.status = "running"
+
+    # ------------------------------------------------------------------ state
+    def _initial(self):
+        """Relaxed initial state (or the newest good checkpoint when resuming)."""
+        if self.rundir is not None and (self.resume or any(self.rundir.checkpoints.glob("ckpt_*.npz"))):
+            if not self.resume:
+                raise FileExistsError(f"{self.rundir.path}: holds checkpoints of an earlier run; "
+                                      "use --resume to continue it or choose a new --out")
+            loaded = load_latest_checkpoint(self.rundir.checkpoints, expected_config=self.cfg, force=self.force)
+            if loaded is not None:
+                for msg in loaded.report:
+                    self.log(f"checkpoint: {msg}")
+                self.log(f"resuming from {loaded.path.name} (step {loaded.state.step})")
+                self.relax_report = loaded.meta.get("relaxation")
+                return loaded.state, True
+            self.log("no usable checkpoint: starting from the beginning")
+        t0 = _time.perf_counter()
+        state, rep = self.setup.initial_state(self.dtype, log=self.log)
+        self.relax_report = rep.as_dict()
+        self.log(f"relaxation: {'converged' if rep.converged else 'NOT converged'} in {rep.iterations} Newton "
+                 f"iterations to residual {rep.residual:.2e} ({_time.perf_counter() - t0:.1f} s)")
+        tip = locate_tip(state.phi, self.grid.spacing, 0.0, self.setup.y0)
+        state.extra.update({"x0": 0.0, "x_tip0": tip.x, "tip_t": [0.0], "tip_x": [tip.x], "x_tip": tip.x,
+                            "y_tip": tip.y, "v": float("nan"), "v_max": 0.0, "wall": 0.0})
+        return state, False
+
+    def _checkpoint(self, state):
+        if self.rundir is None:
+            return
+        save_checkpoint(self.rundir.checkpoints, state, {"relaxation": self.relax_report},
+                        keep=self.cfg.output.keep_checkpoints, config=self.cfg)
+
+    # ------------------------------------------------------------------ diagnostics
+    def _observe(self, state) -> dict:
+        ex = state.extra
+        h = self.grid.spacing
+        tip = locate_tip(state.phi, h, ex["x0"], self.setup.y0)
+        t = state.step * self.dt
+        tt = ex["tip_t"] + [t]
+        xx = ex["tip_x"] + [tip.x]
+        keep = [k for k, ti in enumerate(tt) if ti >= t - VELOCITY_WINDOW - 1e-9]
+        keep = list(range(max(0, len(tt) - 3), len(tt))) if len(keep) < 3 else keep
+        ex["tip_t"] = [tt[k] for k in keep]
+        ex["tip_x"] = [xx[k] for k in keep]
+        v = smoothed_velocity(np.array(ex["tip_t"]), np.array(ex["tip_x"]), VELOCITY_WINDOW)
+        ex["x_tip"], ex["y_tip"], ex["v"] = tip.x, tip.y, v
+        if np.isfinite(v):
+            ex["v_max"] = max(ex.get("v_max", 0.0), v)
+        en = discrete_energies(state, self.params, self.grid)
+        speed = float(np.sqrt(np.max(state.vx.astype(np.float64) ** 2 + state.vy.astype(np.float64) ** 2)))
+        return {"step": state.step, "t": t, "x_tip": tip.x, "y_tip": tip.y, "v": v,
+                "d_over_H": (tip.x - ex["x_tip0"]) / self.setup.height, "x_offset": ex["x0"],
+                "T": en["T"], "U": en["U"], "U_strain": en["U_strain"], "dissipated": state.dissipated,
+                "E_total": en["T"] + en["U"] + state.dissipated, "max_speed": speed,
+                "min_phi": float(state.phi.min())}
+
+    def _check_health(self, state, row):
+        bad = None
+        for name in ("phi", "ux", "uy", "vx", "vy"):
+            a = getattr(state, name)
+            if not np.isfinite(a).all():
+                j, i = np.argwhere(~np.isfinite(a))[0]
+                bad = ("non-finite", f"non-finite {name}", j, i)
+                break
+        if bad is None and row["max_speed"] > RUNAWAY_SPEED:
+            sp = state.vx.astype(np.float64) ** 2 + state.vy.astype(np.float64) ** 2
+            j, i = np.unravel_index(np.argmax(sp), sp.shape)
+            bad = ("runaway", f"|v| = {row['max_speed']:.3g} c_s > {RUNAWAY_SPEED:g} c_s", j, i)
+        if bad is None and (state.phi.min() < -0.5 or state.phi.max() > 1.0 + 1e-6):
+            j, i = np.unravel_index(np.argmax(np.abs(state.phi - 0.5)), state.phi.shape)
+            bad = ("runaway", f"φ left [0, 1] (min {state.phi.min():.3g}, max {state.phi.max():.3g})", j, i)
+        if bad is None:
+            return
+        status, what, j, i = bad
+        x = state.extra["x0"] + i * self.grid.spacing
+        y = self.setup.y0 + j * self.grid.spacing
+        msg = (f"{what} at step {state.step}, t = {state.step * self.dt:.6g} ξ/c_s, node (j={j}, i={i}) "
+               f"x = {x:.4g} ξ, y = {y:.4g} ξ; the last good checkpoint is kept")
+        if self.rundir is not None:
+            import io
+
+            buf = io.BytesIO()
+            np.savez(buf, **state.arrays(), step=state.step, x0=state.extra["x0"])
+            atomic_write_bytes(self.rundir.path / "diagnostic_snapshot.npz", buf.getvalue())
+            msg += f"; snapshot in {self.rundir.path / 'diagnostic_snapshot.npz'}"
+        raise RunStopped(status, msg)
+
+    # ------------------------------------------------------------------ loop
+    def run(self) -> dict:
+        cfg = self.cfg
+        state, resumed = self._initial()
+        self.state = state
+        ts = fw = None
+        if self.rundir is not None:
+            if not resumed:  # outputs of a start killed before its first checkpoint
+                import shutil
+
+                self.rundir.timeseries.unlink(missing_ok=True)
+                shutil.rmtree(self.rundir.fields, ignore_errors=True)
+            if resumed:
+                truncate_timeseries(self.rundir.timeseries, state.step)
+            ts = TimeseriesWriter(self.rundir.timeseries, TIMESERIES_COLUMNS)
+            if cfg.output.fields_every > 0:
+                fw = FieldWriter(self.rundir.fields, self.grid.shape, self.grid.spacing, self.dtype, y0=self.setup.y0)
+                if resumed:
+                    fw.truncate_after(state.step)
+            if not resumed:
+                row = self._observe(state)
+                ts.append(row)
+                if fw is not None:
+                    fw.append(state, state.step * self.dt, state.step, state.extra["x0"])
+                self._checkpoint(state)
+        stepper = make_stepper(self.backend, self.params, self.grid, self.dt, self.setup.boundaries,
+                               self.setup.damping_profile(state.extra["x0"], state.extra["x_tip"]))
+        ck_every = max(self.every, int(math.ceil(cfg.output.checkpoint_every / self.every)) * self.every)
+        wall0 = _time.perf_counter()
+        wall_prev = state.extra.get("wall", 0.0)
+        last_ck_wall = wall0
+        bar = self._progress(state)
+        self.status, reason = "running", ""
+        steps_done = 0
+        with _Signals() as sigs:
+            try:
+                while True:
+                    stop = self._stop_reason(state, wall0)
+                    if stop:
+                        self.status, reason = stop
+                        break
+                    if sigs.received is not None:
+                        self.status = "interrupted"
+                        reason = f"signal {signal.Signals(sigs.received).name}"
+                        break
+                    n = self.every - state.step % self.every
+                    if cfg.run.max_steps is not None:
+                        n = min(n, cfg.run.max_steps - state.step)
+                    t_tick = _time.perf_counter()
+                    stepper.step(state, n)
+                    steps_done += n
+                    row = self._observe(state)
+                    self._check_health(state, row)
+                    if self.setup.treadmill_shift(state, row["x_tip"]):
+                        pass
+                    stepper.damping = self.setup.damping_profile(state.extra["x0"], state.extra["x_tip"])
+                    state.extra["wall"] = wall_prev + (_time.perf_counter() - wall0)
+                    if ts is not None:
+                        ts.append(row)
+                        fe = cfg.output.fields_every
+                        if fw is not None and math.floor(row["t"] / fe + 1e-9) > math.floor((row["t"] - n * self.dt) / fe + 1e-9):
+                            fw.append(state, row["t"], state.step, state.extra["x0"])
+                        if state.step % ck_every == 0 or _time.perf_counter() - last_ck_wall > cfg.output.checkpoint_wall_seconds:
+                            self._checkpoint(state)
+                            last_ck_wall = _time.perf_counter()
+                    self._update_progress(bar, row, n, _time.perf_counter() - t_tick)
+            except RunStopped as exc:
+                self.status, reason = exc.status, str(exc)
+                self.log(f"run stopped: {reason}")
+            finally:
+                if bar is not None:
+                    bar.close()
+            wall = _time.perf_counter() - wall0
+            if self.status not in ("non-finite", "runaway") and self.rundir is not None:
+                state.extra["wall"] = wall_prev + wall
+                self._checkpoint(state)
+            summary = self._summary(state, reason, wall, steps_done)
+            if ts is not None:
+                ts.close()
+            if fw is not None:
+                fw.close()
+            if self.rundir is not None:
+                self.rundir.write_summary(summary)
+                if cfg.output.figures and self.status not in ("non-finite",):
+                    try:
+                        from .plots import run_figures
+
+                        run_figures(self.rundir.path)
+                    except Exception as exc:  # figures must never lose a run
+                        self.log(f"figures: not written ({exc})")
+        return summary
+
+    def _stop_reason(self, state, wall0):
+        cfg = self.cfg
+        ex = state.extra
+        t = state.step * self.dt
+        d = (ex["x_tip"] - ex["x_tip0"]) / self.setup.height if np.isfinite(ex["x_tip"]) else 0.0
+        if d >= cfg.run.max_distance:
+            return "finished", f"crack ran d/H = {d:.3f} ≥ {cfg.run.max_distance:g}"
+        if cfg.run.max_time is not None and t >= cfg.run.max_time - 1e-12:
+            return "finished", f"t = {t:.6g} ≥ max_time"
+        if cfg.run.max_steps is not None and state.step >= cfg.run.max_steps:
+            return "finished", f"step {state.step} ≥ max_steps"
+        if self.setup.crack_at_end(state, ex["x_tip"]):
+            return "finished", "crack reached the end of the box"
+        if cfg.run.wall_clock_limit is not None and _time.perf_counter() - wall0 >= cfg.run.wall_clock_limit:
+            return "wall-clock-limit", f"wall-clock limit {cfg.run.wall_clock_limit:g} s reached (resumable)"
+        return None
+
+    # ------------------------------------------------------------------ progress / summary
+    def _progress(self, state):
+        if not self.cfg.run.progress:
+            return None
+        from tqdm import tqdm
+
+        total = self.cfg.run.max_distance
+        bar = tqdm(total=total, unit="H", bar_format="{l_bar}{bar}| d/H {n:.3f}/{total:.2f} [{elapsed}<{remaining}{postfix}]",
+                   file=sys.stderr, dynamic_ncols=True, mininterval=0.5)
+        d = (state.extra["x_tip"] - state.extra["x_tip0"]) / self.setup.height
+        bar.n = max(0.0, min(d, total))
+        return bar
+
+    def _update_progress(self, bar, row, n, dt_wall):
+        if bar is None:
+            return
+        d = row["d_over_H"]
+        bar.n = max(0.0, min(d, bar.total)) if np.isfinite(d) else bar.n
+        rate = n / dt_wall if dt_wall > 0 else float("nan")
+        bar.set_postfix_str(f"t={row['t']:.1f} v/c_s={row['v']:.3f} y_tip={row['y_tip']:+.2f} {rate:,.0f} steps/s",
+                            refresh=False)
+        bar.refresh()
+
+    def _summary(self, state, reason, wall, steps_done) -> dict:
+        ex = state.extra
+        return {
+            "status": self.status,
+            "reason": reason,
+            "step": state.step,
+            "t": state.step * self.dt,
+            "x_tip": ex.get("x_tip"),
+            "y_tip": ex.get("y_tip"),
+            "v": ex.get("v"),
+            "v_max": ex.get("v_max"),
+            "d_over_H": (ex["x_tip"] - ex["x_tip0"]) / self.setup.height if np.isfinite(ex["x_tip"]) else None,
+            "x_offset": ex.get("x0"),
+            "dissipated": state.dissipated,
+            "setup": self.setup.describe(),
+            "model": self.params.as_dict(),
+            "relaxation": self.relax_report,
+            "backend": self.backend,
+            "dtype": str(self.dtype),
+            "config_hash": self.hash,
+            "version": __version__,
+            "wall_seconds_this_session": wall,
+            "wall_seconds_total": ex.get("wall"),
+            "steps_this_session": steps_done,
+            "node_steps_per_second": steps_done * self.grid.nodes / wall if wall > 0 else None,
+        }
+
+
+def run(config, out=None, **kw) -> dict:
+    """Run ``config`` (a Config or a path to TOML) into ``out``; returns the summary."""
+    from .io import load_config
+
+    if not hasattr(config, "model_params"):
+        config = load_config(config)
+    return Simulation(config, out, **kw).run()

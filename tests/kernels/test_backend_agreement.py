@@ -1,0 +1,122 @@
+"""The fused Numba backend computes the reference scheme (NumPy) to round-off.
+
+Random start exercising every term: φ ∈ (0.3, 1) (the phase field moves, both the
+Euler update and the irreversibility clamp act), random u, v and previous acceleration
+a_{n−1}, a nonzero Kelvin damping profile, mirror and fixed columns.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dynfrac.kernels import FIELDS, Boundaries, Grid, State, make_stepper
+from dynfrac.model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
+
+GRID = Grid(23, 19, 0.2)
+DT = 8e-4
+NSTEPS = 100
+TOL64 = 1e-12
+
+
+def _random_state(seed, dtype=np.float64):
+    rng = np.random.default_rng(seed)
+    shape = GRID.shape
+    y = np.arange(GRID.ny)[:, None] * GRID.spacing
+    x = np.arange(GRID.nx)[None, :] * GRID.spacing
+    s = State.zeros(GRID)
+    s.phi[...] = rng.uniform(0.3, 1.0, shape)
+    s.ux[...] = 0.02 * y + 0.02 * rng.standard_normal(shape)
+    s.uy[...] = 0.12 * y + 0.03 * np.sin(x) + 0.02 * rng.standard_normal(shape)
+    s.vx[...] = 0.1 * rng.standard_normal(shape)
+    s.vy[...] = 0.1 * rng.standard_normal(shape)
+    s.ax[...] = 0.5 * rng.standard_normal(shape)
+    s.ay[...] = 0.5 * rng.standard_normal(shape)
+    if dtype != np.float64:
+        s = State(*(getattr(s, k).astype(dtype) for k in FIELDS))
+    return s
+
+
+def _damping(seed):
+    rng = np.random.default_rng(seed + 1000)
+    return rng.uniform(0.0, 0.5, GRID.nx) * (np.arange(GRID.nx) % 3 != 0)  # some columns undamped
+
+
+def _rel_diffs(a: State, b: State):
+    out = {}
+    for k in FIELDS:
+        x, y = getattr(a, k).astype(np.float64), getattr(b, k).astype(np.float64)
+        out[k] = float(np.abs(x - y).max() / max(np.abs(y).max(), 1e-300))
+    return out
+
+
+def _run(backend, params, s, bcs, seed, nsteps=NSTEPS, **kw):
+    st = make_stepper(backend, params, GRID, DT, bcs, _damping(seed), **kw)
+    return st.step(s, nsteps)
+
+
+# every energy × degradation with the default kinetic; every other kinetic with the default
+# physics; plus f = 1 with the linear energy. (Each combination is a separate Numba compile of
+# ~7 s CPU, so the product of all three registries is not run.)
+COMBOS = (
+    [(e, d, "g_delta") for e in ENERGIES for d in DEGRADATIONS]
+    + [("neo-hookean", "kkl", k) for k in KINETICS if k != "g_delta"]
+    + [("linear", "kkl", "one")]
+)
+BCS = [Boundaries("mirror", "fixed"), Boundaries("fixed", "mirror")]
+
+
+@pytest.mark.parametrize("bcs", BCS, ids=lambda b: f"{b.left}-{b.right}")
+@pytest.mark.parametrize("energy,degradation,kinetic", COMBOS)
+def test_cpu_matches_reference_float64(energy, degradation, kinetic, bcs):
+    params = ModelParameters(energy=energy, degradation=degradation, kinetic=kinetic, g_delta=1e-3)
+    seed = COMBOS.index((energy, degradation, kinetic))
+    s0 = _random_state(seed)
+    # f = g has no mass floor, so its dt is refused; φ ≥ 0.3 keeps f ≥ 0.08 over this run
+    check = KINETICS[kinetic].floor(params.g_delta) > 0.0
+    ref = _run("reference", params, s0.copy(), bcs, seed, check_stability=check)
+    cpu = _run("cpu", params, s0.copy(), bcs, seed, check_stability=check)
+    assert ref.step == cpu.step == NSTEPS
+    # the run exercises the phase field: it moved down somewhere and was clamped somewhere
+    assert (ref.phi < s0.phi - 1e-3).any()
+    assert ref.dissipated > 0.0
+    d = _rel_diffs(cpu, ref)
+    # measured: ≤ 1.2e-13 (g_delta), ≤ 3e-15 (one) over all fields; the dissipation ≤ 3e-16
+    assert max(d.values()) <= TOL64, d
+    assert cpu.dissipated == pytest.approx(ref.dissipated, rel=TOL64)
+
+
+# float32: both backends store in float32 (arithmetic in float64 in the reference, mixed in the
+# fused kernels); both are compared to the float64 reference after NSTEPS steps.
+# Measured max|Δ|/max|x| per field (both backends, both energies, 2 cores, numba 0.68):
+#   φ 9e-8, u 6.3e-7, v 3.1e-6, a_{n-1} 1.8e-5, dissipated 2.2e-8 (relative).
+# The asserted bounds are ~10× those.
+F32_BOUND = {"phi": 1e-6, "ux": 6e-6, "uy": 6e-6, "vx": 3e-5, "vy": 3e-5, "ax": 2e-4, "ay": 2e-4}
+F32_BOUND_DISSIPATED = 2e-7
+
+
+@pytest.mark.parametrize("backend,energy", [("reference", e) for e in ENERGIES] + [("cpu", "neo-hookean")])
+def test_float32_close_to_float64_reference(backend, energy):
+    params = ModelParameters(energy=energy, degradation="kkl", kinetic="g_delta")
+    bcs = Boundaries("mirror", "fixed")
+    seed = 5
+    ref64 = _run("reference", params, _random_state(seed), bcs, seed)
+    s32 = _run(backend, params, _random_state(seed, np.float32), bcs, seed)
+    assert s32.phi.dtype == np.float32 and s32.ux.dtype == np.float32
+    d = _rel_diffs(s32, ref64)
+    assert all(d[k] <= F32_BOUND[k] for k in FIELDS), d
+    assert s32.dissipated == pytest.approx(ref64.dissipated, rel=F32_BOUND_DISSIPATED)
+
+
+@pytest.mark.parametrize("bcs", BCS, ids=lambda b: f"{b.left}-{b.right}")
+def test_cpu_block_count_is_bitwise_invisible(bcs):
+    """Row blocks with one-row halos reproduce the one-block result bit for bit."""
+    params = ModelParameters()
+    seed = 3
+    runs = {}
+    for nb in (1, 3, 7):
+        runs[nb] = _run("cpu", params, _random_state(seed), bcs, seed, nsteps=50, nblocks=nb)
+    for nb in (3, 7):
+        for k in FIELDS:
+            np.testing.assert_array_equal(getattr(runs[nb], k), getattr(runs[1], k), err_msg=f"{k}, nblocks={nb}")
+        # the dissipation is a sum of per-block partial sums: equal up to summation order
+        assert runs[nb].dissipated == pytest.approx(runs[1].dissipated, rel=1e-13)

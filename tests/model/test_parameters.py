@@ -1,0 +1,221 @@
+"""Model parameters: validation messages, derived quantities, stability limits."""
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+from dynfrac.model import (
+    DEGRADATIONS,
+    ENERGIES,
+    KINETICS,
+    ModelParameters,
+    ParameterError,
+    beeman_stability_constant,
+    sqrt_w_integral,
+)
+
+# --- invalid parameters --------------------------------------------------------
+
+INVALID = [
+    # (kwargs, field, a fragment of the allowed range / choices that the message must show)
+    (dict(e_c=0.0), "model.e_c", "(0, 10]"),
+    (dict(e_c=-0.1), "model.e_c", "(0, 10]"),
+    (dict(e_c=float("nan")), "model.e_c", "(0, 10]"),
+    (dict(e_c=0.1, gamma0=0.28), "model.e_c", "not both"),
+    (dict(gamma0=0.0), "model.gamma0", "(0, 40]"),
+    (dict(g_delta=-1e-3), "model.g_delta", "[0, 1000]"),
+    (dict(beta=0.0), "model.beta", "(0, 1000]"),
+    (dict(beta=-0.28), "model.beta", "(0, 1000]"),
+    (dict(j_min=0.0), "model.j_min", "(0, 1)"),
+    (dict(j_min=1.0), "model.j_min", "(0, 1)"),
+    (dict(j_min=1.5), "model.j_min", "(0, 1)"),
+    (dict(energy="mooney"), "model.energy", "neo-hookean"),
+    (dict(degradation="quadratic"), "model.degradation", "kkl"),
+    (dict(kinetic="two"), "model.kinetic", "g_delta"),
+]
+
+
+@pytest.mark.parametrize("kwargs,field,fragment", INVALID)
+def test_invalid_parameter_names_field_and_range(kwargs, field, fragment):
+    with pytest.raises(ParameterError) as info:
+        ModelParameters(**kwargs)
+    err = info.value
+    assert isinstance(err, ValueError)
+    assert err.field == field
+    msg = str(err)
+    assert msg.startswith(field), msg
+    assert fragment in msg, msg
+
+
+@pytest.mark.parametrize("kind", ["energy", "degradation", "kinetic"])
+def test_unknown_name_lists_every_registered_choice(kind):
+    registry = {"energy": ENERGIES, "degradation": DEGRADATIONS, "kinetic": KINETICS}[kind]
+    with pytest.raises(ParameterError) as info:
+        ModelParameters(**{kind: "no-such-thing"})
+    msg = str(info.value)
+    assert "no-such-thing" in msg
+    for name in registry:
+        assert repr(name) in msg or name in msg
+
+
+@pytest.mark.parametrize("spacing", [-0.2, 0.0, float("inf")])
+def test_invalid_spacing(spacing):
+    with pytest.raises(ParameterError) as info:
+        ModelParameters().check_time_step(8e-4, spacing)
+    assert info.value.field == "grid.spacing"
+    assert "(0, 5]" in str(info.value)
+
+
+@pytest.mark.parametrize("dt", [0.0, -1e-4, float("nan")])
+def test_nonpositive_dt(dt):
+    with pytest.raises(ParameterError) as info:
+        ModelParameters().check_time_step(dt, 0.2)
+    assert info.value.field == "time.dt"
+
+
+def test_unstable_dt_message_contains_computed_limit():
+    p = ModelParameters(e_c=0.1, beta=0.28, g_delta=1e-3)
+    lim = p.stability_limits(0.2)
+    # diffusion limit Δ²/(4χκ) = β Δ²/4 (χκ = 1/β) binds for the defaults
+    assert lim.diffusion == pytest.approx(0.28 * 0.04 / 4.0, rel=1e-12)
+    assert lim.binding() == "diffusion"
+    with pytest.raises(ParameterError) as info:
+        p.check_time_step(1e-2, 0.2)
+    msg = str(info.value)
+    assert info.value.field == "time.dt"
+    assert f"{lim.dt_max:.3g}" in msg  # the limit itself: 0.0028
+    assert f"{0.9 * lim.dt_max:.3g}" in msg  # the allowed range (safety 0.9): 0.00252
+    assert "0.0028" in msg and "0.00252" in msg
+    # the default dt is accepted, and the accepted bound is sharp
+    p.check_time_step(8e-4, 0.2)
+    p.check_time_step(0.9 * lim.dt_max * (1 - 1e-12), 0.2)
+    with pytest.raises(ParameterError):
+        p.check_time_step(0.9 * lim.dt_max * (1 + 1e-9), 0.2)
+
+
+def test_light_mass_limit_binds_for_small_g_delta():
+    p = ModelParameters(g_delta=1e-6)
+    lim = p.stability_limits(0.2)
+    fmin = 1e-6 / (1 + 1e-6)
+    assert lim.light_mass == pytest.approx(lim.elastic * math.sqrt(fmin / 0.75), rel=1e-12)
+    assert lim.binding() == "light_mass"
+    with pytest.raises(ParameterError) as info:
+        p.check_time_step(8e-4, 0.2)
+    msg = str(info.value)
+    assert f"{lim.light_mass:.3g}" in msg and "light-mass" in msg and "g_delta" in msg
+
+
+@pytest.mark.parametrize("dt", [8e-4, 1e-5, 1e-9])
+def test_kinetic_g_is_refused_at_any_dt(dt):
+    """f = g has zero mass in broken material: no explicit dt is stable, whatever g_δ says."""
+    for gd in (0.0, 1e-3, 1.0):
+        p = ModelParameters(kinetic="g", g_delta=gd)
+        assert p.mass_floor == 0.0
+        assert p.stability_limits(0.2).light_mass == 0.0
+        with pytest.raises(ParameterError) as info:
+            p.check_time_step(dt, 0.2)
+        assert info.value.field == "time.dt"
+        assert "light-mass" in str(info.value)
+
+
+def test_kinetic_one_has_no_light_mass_restriction():
+    p = ModelParameters(kinetic="one")
+    lim = p.stability_limits(0.2)
+    assert lim.light_mass == pytest.approx(lim.elastic, rel=1e-14)
+
+
+# --- derived quantities ----------------------------------------------------------
+
+
+def test_gamma0_kkl():
+    assert sqrt_w_integral("kkl") == pytest.approx(0.7165753, abs=1e-7)
+    p = ModelParameters(degradation="kkl", e_c=0.1)
+    assert p.Gamma0 == pytest.approx(0.28663, abs=1e-5)
+    assert p.Gamma0 == pytest.approx(4 * 0.1 * sqrt_w_integral("kkl"), rel=1e-14)
+
+
+def test_gamma0_modified():
+    assert sqrt_w_integral("modified") == pytest.approx(2.0 / 3.0, rel=1e-10)
+    assert ModelParameters(degradation="modified", e_c=0.1).Gamma0 == pytest.approx(4 * 0.1 * 2 / 3, rel=1e-10)
+
+
+@pytest.mark.parametrize("degradation", list(DEGRADATIONS))
+def test_gamma0_input_round_trips(degradation):
+    p = ModelParameters(degradation=degradation, e_c=0.137)
+    q = ModelParameters(degradation=degradation, gamma0=p.Gamma0)
+    assert q.ec == pytest.approx(0.137, rel=1e-12)
+
+
+def test_derived_kappa_chi_tau():
+    p = ModelParameters(e_c=0.13, beta=2.8)
+    assert p.ec == 0.13
+    assert p.kappa == pytest.approx(2 * 0.13, rel=1e-15)
+    assert p.tau == 2.8
+    assert p.chi == pytest.approx(1.0 / (2 * 2.8 * 0.13), rel=1e-15)
+    assert ModelParameters().ec == 0.1  # default e_c
+
+
+# --- time-stepping stability ------------------------------------------------------
+
+
+def test_beeman_constant_is_sqrt3():
+    assert beeman_stability_constant() == pytest.approx(math.sqrt(3.0), abs=1e-8)
+
+
+def _beeman_oscillator(w_dt, nsteps):
+    """The §A.2 formulas on ẍ = −ω² x (units dt = 1); returns max |x| over the run."""
+    w2 = w_dt * w_dt
+    x, v, a_prev = 1.0, 0.0, -w2
+    big = 0.0
+    for _ in range(nsteps):
+        a = -w2 * x
+        x_new = x + v + (4.0 * a - a_prev) / 6.0
+        a_t = -w2 * x_new
+        v = v + (5.0 * a_t + 8.0 * a - a_prev) / 12.0
+        a_prev, x = a, x_new
+        big = max(big, abs(x))
+        if not math.isfinite(x) or big > 1e6:
+            break
+    return big
+
+
+def test_beeman_oscillator_bounded_below_and_blows_up_above_constant():
+    C = beeman_stability_constant()
+    for f in (0.5, 0.9, 0.99):
+        assert _beeman_oscillator(f * C, 20000) < 2.0
+    for f in (1.01, 1.05):
+        assert _beeman_oscillator(f * C, 20000) > 1e6
+
+
+@pytest.mark.parametrize("factor,stable", [(0.97, True), (1.04, False)])
+def test_elastic_limit_is_sharp_on_the_lattice(factor, stable):
+    """The CFL elastic limit C_B Δ/(2 c_d) is the true limit of the scheme on an intact lattice.
+
+    Intact (φ ≡ 1, KKL: g'(1) = w'(1) = 0, so φ cannot move), linear energy, f = 1,
+    all-fixed boundaries; u seeded with noise in every mode. The fastest lattice mode of
+    a 41 × 41 grid has ω = 0.9985 · 2 c_d/Δ, so 4 % above the limit is unstable.
+    """
+    from dynfrac.kernels import Boundaries, Grid, State, make_stepper
+
+    p = ModelParameters(energy="linear", degradation="kkl", kinetic="one")
+    grid = Grid(41, 41, 0.2)
+    dt = factor * p.stability_limits(grid.spacing).elastic
+    s = State.zeros(grid)
+    rng = np.random.default_rng(1)
+    s.ux[1:-1, 1:-1] = 1e-3 * rng.standard_normal((39, 39))
+    s.uy[1:-1, 1:-1] = 1e-3 * rng.standard_normal((39, 39))
+    st = make_stepper("cpu", p, grid, dt, Boundaries("fixed", "fixed"), check_stability=False)
+    big = 0.0
+    for _ in range(20):
+        st.step(s, 100)
+        big = max(big, float(np.nanmax(np.abs(s.ux))), 0.0 if s.is_finite() else np.inf)
+        if big > 1.0:
+            break
+    assert np.all(s.phi == 1.0) or not s.is_finite()
+    if stable:
+        assert big < 1e-2, big
+    else:
+        assert big > 1.0, big
