@@ -53,15 +53,15 @@ _OPTS = dict(parallel=True, nogil=True, error_model="numpy")
 _HELP = dict(nogil=True, error_model="numpy")
 
 # --- per-block scratch layout: float64 rows ----------------------------------
-# node rows of φ_c (ring of 2 unless noted): g, f (ring 3), 1/f, g', w', f'
-_G1, _F1, _IF1, _DG1, _DW1, _DF1 = 0, 2, 5, 7, 9, 11
-# element rows (ring of 2): e, P⁰ (4 components), g_e(φ_c) P⁰, g_e(φ_{c+1}) P⁰
-_E, _P, _S2, _S1 = 13, 15, 23, 31
-# node rows of φ_{c+1} (ring of 2): g, f, 1/f
-_G2, _F2, _IF2 = 39, 41, 43
-_NR64 = 45
+# node rows of φ_c (ring of 2): g, 1/f
+_G1, _IF1 = 0, 2
+# element rows: e (ring of 2), P⁰ (4 components, ring of 3), g_e(φ_c), g_e(φ_{c+1}) (rings of 2)
+_E, _P, _GE1, _GE2 = 4, 6, 18, 20
+# node rows of φ_{c+1} (ring of 2): g, 1/f, (f(φ_{c+1}) − f(φ_c))/(Δt f(φ_{c+1}))
+_G2, _IF2, _RF = 22, 24, 26
+_NR64 = 28
 # --- per-block scratch rows in the state's precision ---------------------------
-# φ_{c+1} of the current row; complete v_c (rings of 3)
+# φ_{c+1} of a halo row; complete v_c (rings of 3)
 _PH, _VX, _VY = 0, 1, 4
 _NRS = 7
 
@@ -73,34 +73,24 @@ def _numpy_error_model(fn):
 
 
 # --- row stages ---------------------------------------------------------------
+# Each is one loop over a row, written so that LLVM vectorises it: no branches
+# but selects, and few enough distinct rows (pointers) that the overlap checks
+# LLVM must emit stay under its limit.
 
 @numba.njit(**_HELP)
-def _degr_row(degr_fn, kin_fn, src, r, g_delta, out, sg, sf, sif, sdg, sdw, sdf, full):
-    """g, f, 1/f (and, if ``full``, g', w', f') of φ = src[r] into rows of ``out``."""
-    nx = src.shape[1]
-    if full:
-        for i in range(nx):
-            g, dg, w, dw = degr_fn(np.float64(src[r, i]))
-            f, df = kin_fn(g, dg, g_delta)
-            out[sg, i] = g
-            out[sf, i] = f
-            out[sif, i] = 1.0 / f
-            out[sdg, i] = dg
-            out[sdw, i] = dw
-            out[sdf, i] = df
-    else:
-        for i in range(nx):
-            g, dg, w, dw = degr_fn(np.float64(src[r, i]))
-            f, df = kin_fn(g, dg, g_delta)
-            out[sg, i] = g
-            out[sf, i] = f
-            out[sif, i] = 1.0 / f
+def _g_row(degr_fn, kin_fn, phi, r, g_delta, out, sg, sif):
+    """g and 1/f of φ = phi[r] into out[sg], out[sif]."""
+    for i in range(phi.shape[1]):
+        g, dg, w, dw = degr_fn(np.float64(phi[r, i]))
+        f, df = kin_fn(g, dg, g_delta)
+        out[sg, i] = g
+        out[sif, i] = 1.0 / f
 
 
 @numba.njit(**_HELP)
-def _elem_row(energy_fn, stress_fn, ux, uy, m, inv, j_min, out, se, sp, ga, gb, ss, energy, degrade):
-    """Element row m (nodes m, m+1) of u: e → out[se], P⁰ → out[sp:sp+4] and,
-    if ``degrade``, g_e P⁰ → out[ss:ss+4] with g_e the corner mean of out[ga], out[gb]."""
+def _elem_row(energy_fn, stress_fn, ux, uy, m, inv, j_min, out, se, sp, sga, sgb, sge, energy, degr):
+    """Element row m (nodes m, m+1) of u: P⁰ → out[sp:sp+4]; if ``energy``, e → out[se]; if
+    ``degr``, g_e → out[sge], the corner mean of g on node rows out[sga], out[sgb]."""
     ne = ux.shape[1] - 1
     for i in range(ne):
         a, b, c, d = np.float64(ux[m, i]), np.float64(ux[m, i + 1]), np.float64(ux[m + 1, i]), np.float64(ux[m + 1, i + 1])
@@ -116,38 +106,35 @@ def _elem_row(energy_fn, stress_fn, ux, uy, m, inv, j_min, out, se, sp, ga, gb, 
         out[sp + 1, i] = Pxy
         out[sp + 2, i] = Pyx
         out[sp + 3, i] = Pyy
-        if degrade:
-            ge = 0.25 * (out[ga, i] + out[ga, i + 1] + out[gb, i] + out[gb, i + 1])
-            out[ss, i] = ge * Pxx
-            out[ss + 1, i] = ge * Pxy
-            out[ss + 2, i] = ge * Pyx
-            out[ss + 3, i] = ge * Pyy
+        if degr:
+            out[sge, i] = 0.25 * (out[sga, i] + out[sga, i + 1] + out[sgb, i] + out[sgb, i + 1])
 
 
 @numba.njit(**_HELP)
-def _degrade_row(out, sp, ga, gb, ss):
-    """out[ss:ss+4] = g_e · out[sp:sp+4], g_e the corner mean of node rows out[ga], out[gb]."""
-    ne = out.shape[1] - 1
-    for i in range(ne):
-        ge = 0.25 * (out[ga, i] + out[ga, i + 1] + out[gb, i] + out[gb, i + 1])
-        out[ss, i] = ge * out[sp, i]
-        out[ss + 1, i] = ge * out[sp + 1, i]
-        out[ss + 2, i] = ge * out[sp + 2, i]
-        out[ss + 3, i] = ge * out[sp + 3, i]
+def _ge_row(out, sga, sgb, sge):
+    """out[sge] = corner mean of g on node rows out[sga], out[sgb] (one element row)."""
+    for i in range(out.shape[1] - 1):
+        out[sge, i] = 0.25 * (out[sga, i] + out[sga, i + 1] + out[sgb, i] + out[sgb, i + 1])
+
+
+@numba.njit(inline="always")
+def _div(s, pl, pu, gl, gu, i):
+    """One component of ∇·(g_e P⁰)/(2/Δ... ) at node i between element rows l (below) and u (above):
+    pl, pu are the rows of the component's ∂x part (pl+1, pu+1 its ∂y part), gl, gu the g_e rows."""
+    ur, ul, lr, ll = s[gu, i], s[gu, i - 1], s[gl, i], s[gl, i - 1]
+    dx = ur * s[pu, i] - ul * s[pu, i - 1] + lr * s[pl, i] - ll * s[pl, i - 1]
+    dy = ur * s[pu + 1, i] - lr * s[pl + 1, i] + ul * s[pu + 1, i - 1] - ll * s[pl + 1, i - 1]
+    return dx + dy
 
 
 @numba.njit(**_HELP)
-def _complete_v(vpx, vpy, r, s, sl, su, sif, inv, c5, wx, rw, wy, rwy, left, right):
-    """v = vp[r] + c5 ∇·S / f on node row r → wx[rw], wy[rwy]; S element rows s[sl], s[su]."""
+def _complete_v(vpx, vpy, r, s, pl, pu, gl, gu, sif, inv, c5, wx, rw, wy, rwy, left, right):
+    """v = vp[r] + c5 ∇·(g_e P⁰)/f on node row r → wx[rw], wy[rwy] (stored precision)."""
     nx = vpx.shape[1]
     for i in range(1, nx - 1):
-        dxx = s[su, i] - s[su, i - 1] + s[sl, i] - s[sl, i - 1]
-        dxy = s[su + 1, i] - s[sl + 1, i] + s[su + 1, i - 1] - s[sl + 1, i - 1]
-        dyx = s[su + 2, i] - s[su + 2, i - 1] + s[sl + 2, i] - s[sl + 2, i - 1]
-        dyy = s[su + 3, i] - s[sl + 3, i] + s[su + 3, i - 1] - s[sl + 3, i - 1]
         fi = s[sif, i]
-        wx[rw, i] = vpx[r, i] + c5 * ((dxx + dxy) * inv * fi)
-        wy[rwy, i] = vpy[r, i] + c5 * ((dyx + dyy) * inv * fi)
+        wx[rw, i] = vpx[r, i] + c5 * (_div(s, pl, pu, gl, gu, i) * inv * fi)
+        wy[rwy, i] = vpy[r, i] + c5 * (_div(s, pl + 2, pu + 2, gl, gu, i) * inv * fi)
     if left == MIRROR:
         wx[rw, 0] = wx[rw, 1]
         wy[rwy, 0] = wy[rwy, 1]
@@ -164,30 +151,39 @@ def _complete_v(vpx, vpy, r, s, sl, su, sif, inv, c5, wx, rw, wy, rwy, left, rig
 
 
 @numba.njit(**_HELP)
-def _phi_row(phi0, r, sc, el, eu, sdg, sdw, sdf, vs, rv, ph, rp, left, right,
-             kappa, chidt, e_c, ih2):
-    """φ_{c+1} on node row r → ph[rp] (stored precision); v_c from vs rows _VX+rv, _VY+rv."""
+def _phi_row(degr_fn, kin_fn, phi0, r, sc, el, eu, vs, rv, dst, rd, sg2, sif2, srf, left, right,
+             kappa, chidt, e_c, g_delta, ih2, idt):
+    """φ_{c+1} on node row r → dst[rd] (stored precision), and g, 1/f, rate/f of it → sc rows."""
     nx = phi0.shape[1]
     for i in range(1, nx - 1):
         p = np.float64(phi0[r, i])
+        g0, dg0, w0, dw0 = degr_fn(p)
+        f0, df0 = kin_fn(g0, dg0, g_delta)
         e_node = 0.25 * (sc[el, i - 1] + sc[el, i] + sc[eu, i - 1] + sc[eu, i])
         lap = (np.float64(phi0[r, i + 1]) + np.float64(phi0[r, i - 1]) + np.float64(phi0[r + 1, i])
                + np.float64(phi0[r - 1, i]) - 4.0 * p) * ih2
         vx = np.float64(vs[_VX + rv, i])
         vy = np.float64(vs[_VY + rv, i])
-        G = kappa * lap - sc[sdg, i] * e_node - sc[sdw, i] * e_c + 0.5 * sc[sdf, i] * (vx * vx + vy * vy)
+        G = kappa * lap - dg0 * e_node - dw0 * e_c + 0.5 * df0 * (vx * vx + vy * vy)
         pn = p + chidt * G
-        ph[rp, i] = p if pn > p else pn
-    ph[rp, 0] = ph[rp, 1] if left == MIRROR else phi0[r, 0]
-    ph[rp, nx - 1] = ph[rp, nx - 2] if right == MIRROR else phi0[r, nx - 1]
+        dst[rd, i] = p if pn > p else pn
+        g, dg, w, dw = degr_fn(np.float64(dst[rd, i]))
+        f, df = kin_fn(g, dg, g_delta)
+        fi = 1.0 / f
+        sc[sg2, i] = g
+        sc[sif2, i] = fi
+        sc[srf, i] = (f - f0) * idt * fi
+    dst[rd, 0] = dst[rd, 1] if left == MIRROR else phi0[r, 0]
+    dst[rd, nx - 1] = dst[rd, nx - 2] if right == MIRROR else phi0[r, nx - 1]
+    for i in (0, nx - 1):
+        g, dg, w, dw = degr_fn(np.float64(dst[rd, i]))
+        sc[sg2, i] = g
 
 
 @numba.njit(**_HELP)
-def _store_phi(ph, rp, phi0, phi1, r):
-    """phi1[r] = ph[rp]; returns Σ_interior (φ_{c+1} − φ_c)², summed in a fixed order."""
+def _dissipation(phi1, phi0, r):
+    """Σ_interior (phi1[r] − phi0[r])², summed in a fixed order."""
     nx = phi0.shape[1]
-    for i in range(nx):
-        phi1[r, i] = ph[rp, i]
     a0 = 0.0
     a1 = 0.0
     a2 = 0.0
@@ -195,36 +191,33 @@ def _store_phi(ph, rp, phi0, phi1, r):
     nq = (nx - 2) // 4
     for q in range(nq):
         i = 1 + 4 * q
-        d0 = np.float64(ph[rp, i]) - np.float64(phi0[r, i])
-        d1 = np.float64(ph[rp, i + 1]) - np.float64(phi0[r, i + 1])
-        d2 = np.float64(ph[rp, i + 2]) - np.float64(phi0[r, i + 2])
-        d3 = np.float64(ph[rp, i + 3]) - np.float64(phi0[r, i + 3])
+        d0 = np.float64(phi1[r, i]) - np.float64(phi0[r, i])
+        d1 = np.float64(phi1[r, i + 1]) - np.float64(phi0[r, i + 1])
+        d2 = np.float64(phi1[r, i + 2]) - np.float64(phi0[r, i + 2])
+        d3 = np.float64(phi1[r, i + 3]) - np.float64(phi0[r, i + 3])
         a0 += d0 * d0
         a1 += d1 * d1
         a2 += d2 * d2
         a3 += d3 * d3
     for i in range(1 + 4 * nq, nx - 1):
-        d0 = np.float64(ph[rp, i]) - np.float64(phi0[r, i])
+        d0 = np.float64(phi1[r, i]) - np.float64(phi0[r, i])
         a0 += d0 * d0
     return (a0 + a1) + (a2 + a3)
 
 
 @numba.njit(**_HELP)
-def _first_force_1(sc, sl, su, sf1, sf2, sif2, vs, rl, rc, ru, eta, u0, a, u1, v1, j, left, right,
-                   inv, ih2, dt, idt, dt6, dt12):
-    """One component of ``_first_force``: sc[sl], sc[su] are its two stress rows (∂x, ∂y parts)."""
+def _first_force_1(sc, pl, pu, gl, gu, sif2, srf, vs, rl, rc, ru, eta, u0, a, u1, v1, j, left, right,
+                   inv, ih2, dt, dt6, dt12):
+    """One component of the first force on node row j: a_c → a, u_{c+1} → u1, partial v_{c+1} → v1."""
     nx = u0.shape[1]
     for i in range(1, nx - 1):
-        dx = sc[su, i] - sc[su, i - 1] + sc[sl, i] - sc[sl, i - 1]
-        dy = sc[su + 1, i] - sc[sl + 1, i] + sc[su + 1, i - 1] - sc[sl + 1, i - 1]
-        fx = (dx + dy) * inv
+        fx = _div(sc, pl, pu, gl, gu, i) * inv
         fi = sc[sif2, i]
-        rate = (sc[sf2, i] - sc[sf1, i]) * idt
         vx = np.float64(vs[rc, i])
         lx = (np.float64(vs[rc, i + 1]) + np.float64(vs[rc, i - 1]) + np.float64(vs[ru, i])
               + np.float64(vs[rl, i]) - 4.0 * vx) * ih2
-        # ã − ∇·P_{c+1}/f: the part of step c's second acceleration known now
-        tx = eta[i] * lx - rate * vx * fi
+        # ã − ∇·(g_e P⁰(u_{c+1}))/f: the part of step c's second acceleration known now
+        tx = eta[i] * lx - sc[srf, i] * vx
         anx = fx * fi + tx
         apx = np.float64(a[j, i])
         u1[j, i] = np.float64(u0[j, i]) + vx * dt + (4.0 * anx - apx) * dt6
@@ -248,20 +241,9 @@ def _first_force_1(sc, sl, su, sf1, sf2, sif2, vs, rl, rc, ru, eta, u0, a, u1, v
 
 
 @numba.njit(**_HELP)
-def _first_force(sc, sl, su, sf1, sf2, sif2, vs, rl, rc, ru, eta, ux0, uy0, ax, ay, ux1, uy1, vx1, vy1, j,
-                 left, right, inv, ih2, dt, idt, dt6, dt12):
-    """a_c, u_{c+1} and the partial Beeman sum of v_{c+1} on node row j (x, then y: two loops
-    keep the number of pointers LLVM must check for overlap low enough to vectorise)."""
-    _first_force_1(sc, sl, su, sf1, sf2, sif2, vs, _VX + rl, _VX + rc, _VX + ru, eta, ux0, ax, ux1, vx1, j,
-                   left, right, inv, ih2, dt, idt, dt6, dt12)
-    _first_force_1(sc, sl + 2, su + 2, sf1, sf2, sif2, vs, _VY + rl, _VY + rc, _VY + ru, eta, uy0, ay, uy1, vy1, j,
-                   left, right, inv, ih2, dt, idt, dt6, dt12)
-
-
-@numba.njit(**_HELP)
-def _copy_row(src, dst, r):
+def _copy_row(src, r, dst, rd):
     for i in range(src.shape[1]):
-        dst[r, i] = src[r, i]
+        dst[rd, i] = src[r, i]
 
 
 # --- sweeps -------------------------------------------------------------------
@@ -286,8 +268,8 @@ def _sweep(energy_fn, stress_fn, degr_fn, kin_fn,
     for b in prange(nblocks):
         if b == 0:
             for src, dst in ((phi0, phi1), (ux0, ux1), (uy0, uy1), (vx0, vx1), (vy0, vy1)):
-                _copy_row(src, dst, 0)
-                _copy_row(src, dst, ny - 1)
+                _copy_row(src, 0, dst, 0)
+                _copy_row(src, ny - 1, dst, ny - 1)
             red[0] = 0.0
             red[ny - 1] = 0.0
         j0 = 1 + (b * nint) // nblocks
@@ -296,61 +278,64 @@ def _sweep(energy_fn, stress_fn, degr_fn, kin_fn,
             continue
         sc = scratch[b]
         ss = scratch_s[b]
-        # prologue: node rows j0−2, j0−1 of φ_c; element row j0−2
-        for r in range(max(j0 - 2, 0), j0):
-            _degr_row(degr_fn, kin_fn, phi0, r, g_delta, sc, _G1 + r % 2, _F1 + r % 3, _IF1 + r % 2,
-                      _DG1 + r % 2, _DW1 + r % 2, _DF1 + r % 2, True)
+        # prologue: g(φ_c) on node row j0−1 (and j0−2), element row j0−2
+        if second:
+            for r in range(max(j0 - 2, 0), j0):
+                _g_row(degr_fn, kin_fn, phi0, r, g_delta, sc, _G1 + r % 2, _IF1 + r % 2)
         if j0 - 2 >= 0:
             m = j0 - 2
             if second:
-                _elem_row(energy_fn, stress_fn, ux0, uy0, m, inv, j_min, sc, _E + m % 2, _P + 4 * (m % 2),
-                          _G1 + m % 2, _G1 + (m + 1) % 2, _S2 + 4 * (m % 2), True, True)
+                _elem_row(energy_fn, stress_fn, ux0, uy0, m, inv, j_min, sc, _E + m % 2, _P + 4 * (m % 3),
+                          _G1 + m % 2, _G1 + (m + 1) % 2, _GE1 + m % 2, True, True)
             else:
-                _elem_row(energy_fn, stress_fn, ux0, uy0, m, inv, j_min, sc, _E + m % 2, _P + 4 * (m % 2),
-                          _G1 + m % 2, _G1 + (m + 1) % 2, _S2 + 4 * (m % 2), True, False)
+                _elem_row(energy_fn, stress_fn, ux0, uy0, m, inv, j_min, sc, _E + m % 2, _P + 4 * (m % 3),
+                          0, 0, 0, True, False)
         for k in range(j0 - 1, j1 + 1):
-            # 1. node row k+1 of φ_c, element row k of u_c
-            if k + 1 <= ny - 1:
+            # 1. g(φ_c) on node row k+1; e, P⁰ (and g_e(φ_c)) of element row k
+            if second and k + 1 <= ny - 1:
                 r = k + 1
-                _degr_row(degr_fn, kin_fn, phi0, r, g_delta, sc, _G1 + r % 2, _F1 + r % 3, _IF1 + r % 2,
-                          _DG1 + r % 2, _DW1 + r % 2, _DF1 + r % 2, True)
+                _g_row(degr_fn, kin_fn, phi0, r, g_delta, sc, _G1 + r % 2, _IF1 + r % 2)
             if k <= ny - 2:
                 if second:
-                    _elem_row(energy_fn, stress_fn, ux0, uy0, k, inv, j_min, sc, _E + k % 2, _P + 4 * (k % 2),
-                              _G1 + k % 2, _G1 + (k + 1) % 2, _S2 + 4 * (k % 2), True, True)
+                    _elem_row(energy_fn, stress_fn, ux0, uy0, k, inv, j_min, sc, _E + k % 2, _P + 4 * (k % 3),
+                              _G1 + k % 2, _G1 + (k + 1) % 2, _GE1 + k % 2, True, True)
                 else:
-                    _elem_row(energy_fn, stress_fn, ux0, uy0, k, inv, j_min, sc, _E + k % 2, _P + 4 * (k % 2),
-                              _G1 + k % 2, _G1 + (k + 1) % 2, _S2 + 4 * (k % 2), True, False)
+                    _elem_row(energy_fn, stress_fn, ux0, uy0, k, inv, j_min, sc, _E + k % 2, _P + 4 * (k % 3),
+                              0, 0, 0, True, False)
             # 2. complete v_c on node row k
             rv = k % 3
             if second and k >= 1 and k <= ny - 2:
-                _complete_v(vx0, vy0, k, sc, _S2 + 4 * ((k - 1) % 2), _S2 + 4 * (k % 2), _IF1 + k % 2,
-                            inv, c5, ss, _VX + rv, ss, _VY + rv, left, right)
+                _complete_v(vx0, vy0, k, sc, _P + 4 * ((k - 1) % 3), _P + 4 * (k % 3), _GE1 + (k - 1) % 2,
+                            _GE1 + k % 2, _IF1 + k % 2, inv, c5, ss, _VX + rv, ss, _VY + rv, left, right)
             else:
-                for i in range(nx):
-                    ss[_VX + rv, i] = vx0[k, i]
-                    ss[_VY + rv, i] = vy0[k, i]
-            # 3. φ_{c+1} on node row k
+                _copy_row(vx0, k, ss, _VX + rv)
+                _copy_row(vy0, k, ss, _VY + rv)
+            # 3. φ_{c+1} on node row k, with g, 1/f and rate/f of it
+            q = k % 2
             if k >= 1 and k <= ny - 2:
-                _phi_row(phi0, k, sc, _E + (k - 1) % 2, _E + k % 2, _DG1 + k % 2, _DW1 + k % 2, _DF1 + k % 2,
-                         ss, rv, ss, _PH, left, right, kappa, chidt, e_c, ih2)
-                if k >= j0 and k < j1:
-                    red[k] = _store_phi(ss, _PH, phi0, phi1, k)
+                own = k >= j0 and k < j1
+                dst, rd = (phi1, k) if own else (ss, _PH)
+                _phi_row(degr_fn, kin_fn, phi0, k, sc, _E + (k - 1) % 2, _E + q, ss, rv, dst, rd,
+                         _G2 + q, _IF2 + q, _RF + q, left, right, kappa, chidt, e_c, g_delta, ih2, idt)
+                if own:
+                    red[k] = _dissipation(phi1, phi0, k)
             else:
-                for i in range(nx):
-                    ss[_PH, i] = phi0[k, i]
-            _degr_row(degr_fn, kin_fn, ss, _PH, g_delta, sc, _G2 + k % 2, _F2 + k % 2, _IF2 + k % 2,
-                      0, 0, 0, False)
-            # 4. element row k−1 degraded with g_e(φ_{c+1})
+                _g_row(degr_fn, kin_fn, phi0, k, g_delta, sc, _G2 + q, _IF2 + q)
+            # 4. g_e(φ_{c+1}) of element row k−1
             if k >= j0:
-                m = k - 1
-                _degrade_row(sc, _P + 4 * (m % 2), _G2 + m % 2, _G2 + k % 2, _S1 + 4 * (m % 2))
+                _ge_row(sc, _G2 + (k - 1) % 2, _G2 + q, _GE2 + (k - 1) % 2)
             # 5. node row k−1: first force, a_c, u_{c+1}, partial v_{c+1}
             if k >= j0 + 1:
                 j = k - 1
-                _first_force(sc, _S1 + 4 * ((j - 1) % 2), _S1 + 4 * (j % 2), _F1 + j % 3, _F2 + j % 2,
-                             _IF2 + j % 2, ss, (j - 1) % 3, j % 3, (j + 1) % 3, eta, ux0, uy0, ax, ay,
-                             ux1, uy1, vx1, vy1, j, left, right, inv, ih2, dt, idt, dt6, dt12)
+                pl = _P + 4 * ((j - 1) % 3)
+                pu = _P + 4 * (j % 3)
+                gl = _GE2 + (j - 1) % 2
+                gu = _GE2 + j % 2
+                rl, rc, ru = (j - 1) % 3, j % 3, (j + 1) % 3
+                _first_force_1(sc, pl, pu, gl, gu, _IF2 + j % 2, _RF + j % 2, ss, _VX + rl, _VX + rc, _VX + ru,
+                               eta, ux0, ax, ux1, vx1, j, left, right, inv, ih2, dt, dt6, dt12)
+                _first_force_1(sc, pl + 2, pu + 2, gl, gu, _IF2 + j % 2, _RF + j % 2, ss, _VY + rl, _VY + rc,
+                               _VY + ru, eta, uy0, ay, uy1, vy1, j, left, right, inv, ih2, dt, dt6, dt12)
 
 
 @numba.njit(**_OPTS)
@@ -367,17 +352,17 @@ def _finish(energy_fn, stress_fn, degr_fn, kin_fn, phi, ux, uy, vx, vy, left, ri
         if j0 >= j1:
             continue
         sc = scratch[b]
-        _degr_row(degr_fn, kin_fn, phi, j0 - 1, g_delta, sc, _G1 + (j0 - 1) % 2, _F1, _IF1 + (j0 - 1) % 2,
-                  0, 0, 0, False)
+        r = j0 - 1
+        _g_row(degr_fn, kin_fn, phi, r, g_delta, sc, _G1 + r % 2, _IF1 + r % 2)
         for r in range(j0, j1 + 1):
-            _degr_row(degr_fn, kin_fn, phi, r, g_delta, sc, _G1 + r % 2, _F1, _IF1 + r % 2, 0, 0, 0, False)
+            _g_row(degr_fn, kin_fn, phi, r, g_delta, sc, _G1 + r % 2, _IF1 + r % 2)
             m = r - 1
-            _elem_row(energy_fn, stress_fn, ux, uy, m, inv, j_min, sc, _E, _P + 4 * (m % 2),
-                      _G1 + m % 2, _G1 + r % 2, _S2 + 4 * (m % 2), False, True)
+            _elem_row(energy_fn, stress_fn, ux, uy, m, inv, j_min, sc, 0, _P + 4 * (m % 3),
+                      _G1 + m % 2, _G1 + r % 2, _GE1 + m % 2, False, True)
             if r >= j0 + 1:
                 j = r - 1
-                _complete_v(vx, vy, j, sc, _S2 + 4 * ((j - 1) % 2), _S2 + 4 * (j % 2), _IF1 + j % 2,
-                            inv, c5, vx, j, vy, j, left, right)
+                _complete_v(vx, vy, j, sc, _P + 4 * ((j - 1) % 3), _P + 4 * (j % 3), _GE1 + (j - 1) % 2,
+                            _GE1 + j % 2, _IF1 + j % 2, inv, c5, vx, j, vy, j, left, right)
 
 
 def default_blocks(ny: int) -> int:

@@ -10,14 +10,14 @@ import numba
 import numpy as np
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=False)  # takes a dispatcher argument: numba cannot cache those across processes
 def _map_energy(fn, Fxx, Fxy, Fyx, Fyy, j_min, out):
     a, b, c, d, o = Fxx.ravel(), Fxy.ravel(), Fyx.ravel(), Fyy.ravel(), out.ravel()
     for k in range(o.size):
         o[k] = fn(a[k], b[k], c[k], d[k], j_min)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=False)
 def _map_stress(fn, Fxx, Fxy, Fyx, Fyy, j_min, Pxx, Pxy, Pyx, Pyy):
     a, b, c, d = Fxx.ravel(), Fxy.ravel(), Fyx.ravel(), Fyy.ravel()
     p, q, r, s = Pxx.ravel(), Pxy.ravel(), Pyx.ravel(), Pyy.ravel()
