@@ -2,6 +2,8 @@
 
   dynfrac run [CONFIG] [--out DIR] [--set section.key=value ...] [--backend B] [--resume RUN] [--force]
   dynfrac plot RUN
+  dynfrac analyze RUN
+  dynfrac sweep SWEEP.toml [--out DIR] [--workers N] [--dask ADDRESS] [--backend B]
   dynfrac info
   dynfrac config            (the configuration reference, Markdown)
 
@@ -37,6 +39,15 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     pl = sub.add_parser("plot", help="(re)draw the figures of a run directory")
     pl.add_argument("run")
+    an = sub.add_parser("analyze", help="recompute the crack measurements of a run directory (no re-run)")
+    an.add_argument("run")
+    sw = sub.add_parser("sweep", help="run a parameter sweep (SWEEP.toml: base configuration + axes)")
+    sw.add_argument("sweep_file")
+    sw.add_argument("--out", help="sweep directory (default: beside SWEEP.toml, named after it)")
+    sw.add_argument("--workers", type=int, default=0, help="local worker processes (0 = one per core)")
+    sw.add_argument("--dask", metavar="ADDRESS", help="run on a Dask distributed scheduler at ADDRESS")
+    sw.add_argument("--backend", choices=["cpu", "reference", "cuda"], help="override run.backend of every point")
+    sw.add_argument("--preset", action="store_true", help="SWEEP_FILE names a built-in study preset")
     sub.add_parser("info", help="backends, versions, threads")
     sub.add_parser("config", help="print the configuration reference (Markdown)")
     return p
@@ -141,9 +152,29 @@ def _cmd_config(a) -> int:
     return EXIT_OK
 
 
+def _cmd_analyze(a) -> int:
+    from .analysis import analyze_run
+
+    if not (Path(a.run) / "config.toml").is_file():
+        _err(f"{a.run}: not a dynfrac run directory (no config.toml)")
+        return EXIT_INPUT
+    summary = analyze_run(a.run)
+    import json
+
+    print(json.dumps(summary.get("analysis", summary), indent=2, default=str))
+    return EXIT_OK
+
+
+def _cmd_sweep(a) -> int:
+    from .studies.cli import run_sweep_command
+
+    return run_sweep_command(a)
+
+
 def main(argv=None) -> int:
     a = _parser().parse_args(argv)
-    fn = {"run": _cmd_run, "plot": _cmd_plot, "info": _cmd_info, "config": _cmd_config}[a.command]
+    fn = {"run": _cmd_run, "plot": _cmd_plot, "info": _cmd_info, "config": _cmd_config,
+          "analyze": _cmd_analyze, "sweep": _cmd_sweep}[a.command]
     try:
         return fn(a)
     except KeyboardInterrupt:

@@ -107,6 +107,8 @@ class Simulation:
         check_backend(self.backend)
         self.rundir = RunDirectory.create(out, config, command_line, force=force) if out is not None else None
         self.hash = config_hash(config)
+        # setup-specific time-series columns (e.g. the J-integral of the centred crack)
+        self.columns = TIMESERIES_COLUMNS + list(getattr(self.setup, "extra_columns", ()))
         if config.run.threads:
             import numba
 
@@ -164,11 +166,15 @@ class Simulation:
             ex["v_max"] = max(ex.get("v_max", 0.0), v)
         en = discrete_energies(state, self.params, self.grid)
         speed = float(np.sqrt(np.max(state.vx.astype(np.float64) ** 2 + state.vy.astype(np.float64) ** 2)))
-        return {"step": state.step, "t": t, "x_tip": tip.x, "y_tip": tip.y, "v": v,
+        row = {"step": state.step, "t": t, "x_tip": tip.x, "y_tip": tip.y, "v": v,
                 "d_over_H": (tip.x - ex["x_tip0"]) / self.setup.height, "x_offset": ex["x0"],
                 "T": en["T"], "U": en["U"], "U_strain": en["U_strain"], "dissipated": state.dissipated,
                 "E_total": en["T"] + en["U"] + state.dissipated, "max_speed": speed,
                 "min_phi": float(state.phi.min())}
+        observe = getattr(self.setup, "observe", None)
+        if observe is not None:  # setup-specific measurements, a pure function of (state, row)
+            row.update(observe(state, row))
+        return row
 
     def _check_health(self, state, row):
         bad = None
@@ -215,7 +221,7 @@ class Simulation:
                 shutil.rmtree(self.rundir.fields, ignore_errors=True)
             if resumed:
                 truncate_timeseries(self.rundir.timeseries, state.step)
-            ts = TimeseriesWriter(self.rundir.timeseries, TIMESERIES_COLUMNS)
+            ts = TimeseriesWriter(self.rundir.timeseries, self.columns)
             if cfg.output.fields_every > 0:
                 fw = FieldWriter(self.rundir.fields, self.grid.shape, self.grid.spacing, self.dtype, y0=self.setup.y0)
                 if resumed:
