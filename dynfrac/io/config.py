@@ -302,9 +302,9 @@ class SetupSection(_Section):
     )
     crack_width: float = _f(1.0, "Half-width of the initial φ profile across the crack.", units="ξ", gt=0.0)
     relax_tol: float = _f(
-        1e-8, "Relative residual ‖∇·P‖ at which the static relaxation of u stops.", gt=0.0, le=1e-2
+        1e-8, "Relative residual max|∇·P|·Δ / |P_yy(far field)| at which the static relaxation of u stops.", gt=0.0, le=1e-2
     )
-    relax_max_iter: int = _f(20000, "Iteration cap of the static relaxation.", ge=1)
+    relax_max_iter: int = _f(50, "Cap on the Newton iterations of the static relaxation.", ge=1)
     treadmill: bool | None = _f(
         None,
         "Keep the tip central by dropping the left column and appending an intact strained one "
