@@ -9,7 +9,7 @@ difference); must be ≤ 1e-12. Also: nblocks = 1 vs 5 must be bitwise equal
 (fields and dissipation), and one call of ``step(s, 100)`` must equal 100
 calls of ``step(s, 1)`` bitwise. Exit status 1 on any failure.
 
-    python benchmarks/check_agreement.py [--steps N] [--tol T] [--float32]
+    python benchmarks/check_agreement.py [--steps N] [--tol T] [--float32] [--module FILE]
 
 ``--float32`` additionally reports (without failing) the float32 CPU path
 against the float64 reference next to the float32 reference's own error.
@@ -67,7 +67,16 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--tol", type=float, default=1e-12)
     ap.add_argument("--float32", action="store_true")
+    ap.add_argument("--module", help="load CpuStepper from this file instead of dynfrac.kernels.cpu")
     args = ap.parse_args(argv)
+    global CpuStepper
+    if args.module:
+        import importlib.util
+
+        spec = importlib.util.spec_from_file_location("dynfrac.kernels._cpu_candidate", args.module)
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        CpuStepper = mod.CpuStepper
 
     grid = Grid(NX, NY, 0.2)
     ok = True

@@ -16,10 +16,13 @@ Usage::
 """
 from __future__ import annotations
 
+import errno
 import math
+import os
 import signal
 import sys
 import time as _time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +30,9 @@ import numpy as np
 from . import __version__
 from .diagnostics.tip import locate_tip, smoothed_velocity
 from .io import (
+    CheckpointWarning,
     FieldWriter,
+    OutputError,
     RunDirectory,
     TimeseriesWriter,
     atomic_write_bytes,
@@ -36,6 +41,7 @@ from .io import (
     save_checkpoint,
     truncate_timeseries,
 )
+from .io.atomic import TMP_SUFFIX
 from .kernels import check_backend, make_stepper
 from .kernels.reference import discrete_energies
 from .setups import build_setup
@@ -79,6 +85,123 @@ class _Signals:
             signal.signal(sig, old)
 
 
+FAULT_ENV = "DYNFRAC_FAULT"
+
+
+class _Faults:
+    """Fault injection for the reliability tests (tests/faults): ``$DYNFRAC_FAULT = "NAME:N"``.
+
+    Unset or empty (the normal case): inert — nothing is patched, each check is one
+    attribute test. Counts are per process (a resumed run counts afresh). NAME:
+
+      kill-before-checkpoint:N  SIGKILL at the N-th checkpoint, after its tick's row and snapshot are written
+      kill-during-checkpoint:N  SIGKILL with the N-th checkpoint complete and fsync'ed under its temporary
+                                name, before the rename
+      kill-during-fields:N      SIGKILL with the N-th field snapshot's data written but not committed
+      kill-during-timeseries:N  SIGKILL after writing half of the N-th time-series row
+      kill-during-summary:N     SIGKILL with summary.json written under its temporary name, before the rename
+      nan-at-step:S             set v_x of the centre node to NaN at the first tick ending at step ≥ S
+      enospc-after-bytes:B[:P]  writes under the run directory (to paths containing P, if given) fail with
+                                ENOSPC once B bytes were written (stands in for a full disk where a small
+                                filesystem cannot be mounted)
+    """
+
+    KILLS = ("kill-before-checkpoint", "kill-during-checkpoint", "kill-during-fields", "kill-during-timeseries",
+             "kill-during-summary")
+
+    def __init__(self, spec: str | None, root: Path | None, log):
+        self.name, self.n, self.count, self._undo = None, 0, 0, []
+        if not spec:
+            return
+        name, _, n = spec.partition(":")
+        n, _, where = n.partition(":") if name == "enospc-after-bytes" else (n, "", "")
+        if name not in (*self.KILLS, "nan-at-step", "enospc-after-bytes") or not n.strip().isdigit():
+            log(f"{FAULT_ENV}={spec!r} ignored: expected NAME:N with NAME one of "
+                f"{', '.join((*self.KILLS, 'nan-at-step', 'enospc-after-bytes'))}")
+            return
+        self.name, self.n = name, int(n)
+        log(f"fault injection armed: {spec}")
+        from .io import atomic
+
+        if name in ("kill-during-checkpoint", "kill-during-fields", "kill-during-summary"):
+            point, match = {"kill-during-checkpoint": ("rename", lambda p: p.name.startswith("ckpt_")),
+                            "kill-during-fields": ("fields-commit", lambda p: True),
+                            "kill-during-summary": ("rename", lambda p: p.name == "summary.json")}[name]
+            atomic.fault_hook = lambda pt, path: self.hit(name) if pt == point and match(path) else None
+            self._undo.append(lambda: setattr(atomic, "fault_hook", None))
+        elif name == "enospc-after-bytes" and root is not None:
+            self._full_disk(Path(root).resolve(), self.n, where)
+
+    def hit(self, name: str) -> None:
+        """Count an occurrence of ``name``; SIGKILL this process at the N-th one of the armed kill."""
+        if name == self.name:
+            self.count += 1
+            if self.count == self.n and name in self.KILLS:
+                os.kill(os.getpid(), signal.SIGKILL)
+
+    def row(self, path: Path, row: dict, columns) -> None:
+        if self.name == "kill-during-timeseries" and self.count + 1 == self.n:
+            from .io.timeseries import format_value
+
+            line = ",".join(format_value(row.get(c)) for c in columns)
+            with open(path, "a", encoding="utf-8") as f:
+                f.write(line[: len(line) // 2])
+        self.hit("kill-during-timeseries")
+
+    def nan(self, state) -> None:
+        if self.name == "nan-at-step" and self.count == 0 and state.step >= self.n:
+            self.count = 1
+            state.vx[state.vx.shape[0] // 2, state.vx.shape[1] // 2] = np.nan
+
+    def _full_disk(self, root: Path, budget: int, where: str) -> None:
+        import builtins
+        import io
+
+        left = [budget]
+        real_open = io.open
+
+        class Full:  # a file object whose writes run out of space
+            def __init__(self, f):
+                self._f = f
+
+            def write(self, data):
+                size = len(data.encode() if isinstance(data, str) else memoryview(data).cast("B"))
+                if size > left[0]:
+                    self._f.write(data[: left[0]] if isinstance(data, str) else memoryview(data).cast("B")[: left[0]])
+                    left[0] = 0
+                    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+                left[0] -= size
+                return self._f.write(data)
+
+            def __getattr__(self, attr):
+                return getattr(self._f, attr)
+
+            def __enter__(self):
+                return self
+
+            def __exit__(self, *exc):
+                return self._f.__exit__(*exc)
+
+        def fake_open(file, mode="r", *args, **kw):
+            f = real_open(file, mode, *args, **kw)
+            if not any(c in mode for c in "wax+"):
+                return f
+            target = os.readlink(f"/proc/self/fd/{file}") if isinstance(file, int) else os.path.abspath(file)
+            return Full(f) if Path(target).is_relative_to(root) and where in str(target) else f
+
+        builtins.open = io.open = fake_open
+
+        def undo():
+            builtins.open = io.open = real_open
+
+        self._undo.append(undo)
+
+    def disarm(self) -> None:
+        for undo in self._undo:
+            undo()
+        self._undo = []
+
+
 class Simulation:
     """One run of a validated configuration into a run directory.
 
@@ -116,6 +239,7 @@ class Simulation:
         self.state = None
         self.relax_report = None
         self.status = "running"
+        self._faults = _Faults(None, None, self.log)
 
     # ------------------------------------------------------------------ state
     def _initial(self):
@@ -124,10 +248,20 @@ class Simulation:
             if not self.resume:
                 raise FileExistsError(f"{self.rundir.path}: holds checkpoints of an earlier run; "
                                       "use --resume to continue it or choose a new --out")
-            loaded = load_latest_checkpoint(self.rundir.checkpoints, expected_config=self.cfg, force=self.force)
+            with warnings.catch_warnings(record=True) as skipped:  # one line each through self.log instead
+                warnings.simplefilter("always", CheckpointWarning)
+                loaded = load_latest_checkpoint(self.rundir.checkpoints, expected_config=self.cfg, force=self.force)
+            logged = []
+            for w in skipped:  # the damaged files: reported even when none of the checkpoints is usable
+                if issubclass(w.category, CheckpointWarning):
+                    logged.append(str(w.message))
+                    self.log(f"checkpoint: {w.message}")
+                else:
+                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
             if loaded is not None:
                 for msg in loaded.report:
-                    self.log(f"checkpoint: {msg}")
+                    if msg not in logged:
+                        self.log(f"checkpoint: {msg}")
                 self.log(f"resuming from {loaded.path.name} (step {loaded.state.step})")
                 self.relax_report = loaded.meta.get("relaxation")
                 return loaded.state, True
@@ -145,6 +279,7 @@ class Simulation:
     def _checkpoint(self, state):
         if self.rundir is None:
             return
+        self._faults.hit("kill-before-checkpoint")
         save_checkpoint(self.rundir.checkpoints, state, {"relaxation": self.relax_report},
                         keep=self.cfg.output.keep_checkpoints, config=self.cfg)
 
@@ -176,19 +311,21 @@ class Simulation:
             row.update(observe(state, row))
         return row
 
-    def _check_health(self, state, row):
+    def _check_health(self, state, row=None):
+        """Raise RunStopped on a non-finite state (``row`` None) or a runaway one (``row`` given)."""
         bad = None
-        for name in ("phi", "ux", "uy", "vx", "vy"):
-            a = getattr(state, name)
-            if not np.isfinite(a).all():
-                j, i = np.argwhere(~np.isfinite(a))[0]
-                bad = ("non-finite", f"non-finite {name}", j, i)
-                break
-        if bad is None and row["max_speed"] > RUNAWAY_SPEED:
+        if row is None:
+            for name in ("phi", "ux", "uy", "vx", "vy"):
+                a = getattr(state, name)
+                if not np.isfinite(a).all():
+                    j, i = np.argwhere(~np.isfinite(a))[0]
+                    bad = ("non-finite", f"non-finite {name}", j, i)
+                    break
+        elif row["max_speed"] > RUNAWAY_SPEED:
             sp = state.vx.astype(np.float64) ** 2 + state.vy.astype(np.float64) ** 2
             j, i = np.unravel_index(np.argmax(sp), sp.shape)
             bad = ("runaway", f"|v| = {row['max_speed']:.3g} c_s > {RUNAWAY_SPEED:g} c_s", j, i)
-        if bad is None and (state.phi.min() < -0.5 or state.phi.max() > 1.0 + 1e-6):
+        elif state.phi.min() < -0.5 or state.phi.max() > 1.0 + 1e-6:
             j, i = np.unravel_index(np.argmax(np.abs(state.phi - 0.5)), state.phi.shape)
             bad = ("runaway", f"φ left [0, 1] (min {state.phi.min():.3g}, max {state.phi.max():.3g})", j, i)
         if bad is None:
@@ -203,17 +340,30 @@ class Simulation:
 
             buf = io.BytesIO()
             np.savez(buf, **state.arrays(), step=state.step, x0=state.extra["x0"])
-            atomic_write_bytes(self.rundir.path / "diagnostic_snapshot.npz", buf.getvalue())
-            msg += f"; snapshot in {self.rundir.path / 'diagnostic_snapshot.npz'}"
+            try:
+                atomic_write_bytes(self.rundir.path / "diagnostic_snapshot.npz", buf.getvalue())
+                msg += f"; snapshot in {self.rundir.path / 'diagnostic_snapshot.npz'}"
+            except OutputError as exc:  # e.g. disk full: the stop itself must still be reported
+                msg += f"; no snapshot ({exc})"
         raise RunStopped(status, msg)
 
     # ------------------------------------------------------------------ loop
     def run(self) -> dict:
+        """Run to a stopping rule (or the end of a resumed run); returns the summary."""
+        self._faults = _Faults(os.environ.get(FAULT_ENV), self.rundir.path if self.rundir else None, self.log)
+        try:
+            return self._run()
+        finally:
+            self._faults.disarm()
+
+    def _run(self) -> dict:
         cfg = self.cfg
         state, resumed = self._initial()
         self.state = state
         ts = fw = None
         if self.rundir is not None:
+            for p in self.rundir.path.glob(f".*{TMP_SUFFIX}"):  # left by writes killed before their rename
+                p.unlink(missing_ok=True)
             if not resumed:  # outputs of a start killed before its first checkpoint
                 import shutil
 
@@ -256,18 +406,24 @@ class Simulation:
                     if cfg.run.max_steps is not None:
                         n = min(n, cfg.run.max_steps - state.step)
                     t_tick = _time.perf_counter()
-                    stepper.step(state, n)
+                    with np.errstate(all="ignore"):  # a blow-up is reported once, by _check_health
+                        stepper.step(state, n)
                     steps_done += n
+                    self._faults.nan(state)
+                    self._check_health(state)  # non-finite values, before any diagnostic meets them
                     row = self._observe(state)
-                    self._check_health(state, row)
+                    self._check_health(state, row)  # runaway
                     if self.setup.treadmill_shift(state, row["x_tip"]):
                         pass
                     stepper.damping = self.setup.damping_profile(state.extra["x0"], state.extra["x_tip"])
                     state.extra["wall"] = wall_prev + (_time.perf_counter() - wall0)
                     if ts is not None:
+                        self._faults.row(self.rundir.timeseries, row, self.columns)
                         ts.append(row)
                         fe = cfg.output.fields_every
-                        if fw is not None and math.floor(row["t"] / fe + 1e-9) > math.floor((row["t"] - n * self.dt) / fe + 1e-9):
+                        # a multiple of fields_every in (t − nΔt, t]; always so when fields_every ≤ nΔt (t/fe may overflow)
+                        if fw is not None and (fe <= n * self.dt or math.floor(row["t"] / fe + 1e-9)
+                                               > math.floor((row["t"] - n * self.dt) / fe + 1e-9)):
                             fw.append(state, row["t"], state.step, state.extra["x0"])
                         if state.step % ck_every == 0 or _time.perf_counter() - last_ck_wall > cfg.output.checkpoint_wall_seconds:
                             self._checkpoint(state)

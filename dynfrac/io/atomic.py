@@ -31,6 +31,20 @@ __all__ = [
     "TMP_SUFFIX",
 ]
 
+#: Fault-injection hook of the reliability tests (tests/faults): None (inert, the
+#: normal case) or ``hook(point, path)``, called at the crash windows named by
+#: :func:`fault_point`. Only ``dynfrac.simulation`` installs one, and only when
+#: ``$DYNFRAC_FAULT`` is set.
+fault_hook = None
+
+
+def fault_point(point: str, path) -> None:
+    """A crash window: ``"rename"`` (temporary file complete and fsync'ed, not yet renamed) or
+    ``"fields-commit"`` (a snapshot's data written, not yet committed). No-op unless a hook is set."""
+    if fault_hook is not None:
+        fault_hook(point, Path(path))
+
+
 TMP_SUFFIX = ".tmp"
 
 
@@ -107,6 +121,7 @@ def atomic_writer(path: str | Path, mode: str = "wb", encoding: str | None = Non
             yield f
             f.flush()
             os.fsync(f.fileno())
+        fault_point("rename", path)
         os.replace(tmp, path)
         tmp = None
         fsync_dir(directory)

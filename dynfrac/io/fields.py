@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import OutputError
+from .atomic import OutputError, fault_point
 
 __all__ = ["FieldWriter", "open_fields", "SNAPSHOT_FIELDS"]
 
@@ -193,6 +193,7 @@ class FieldWriter:
                 a = self._group[k]
                 a.resize((n + 1,))
                 a[n] = v
+            fault_point("fields-commit", self.path)
             self._group.attrs[_COUNT] = n + 1  # the commit
             self._n = n + 1
             self._consolidate()

@@ -55,11 +55,14 @@ _HELP = dict(nogil=True, error_model="numpy")
 # --- per-block scratch layout: float64 rows ----------------------------------
 # node rows of φ_c (ring of 2): g, 1/f
 _G1, _IF1 = 0, 2
-# element rows: e (ring of 2), P⁰ (4 components, ring of 3), g_e(φ_c), g_e(φ_{c+1}) (rings of 2)
-_E, _P, _GE1, _GE2 = 4, 6, 18, 20
+# element rows: e (ring of 2); the stress combinations Q (4 rows, ring of 3, see
+# ``_elem_row``); g_e(φ_c), g_e(φ_{c+1}) (rings of 2)
+_E, _Q, _GE1, _GE2 = 4, 6, 18, 20
 # node rows of φ_{c+1} (ring of 2): g, 1/f, (f(φ_{c+1}) − f(φ_c))/(Δt f(φ_{c+1}))
 _G2, _IF2, _RF = 22, 24, 26
-_NR64 = 28
+# node row: η∇²v_c (x, y)
+_LX, _LY = 28, 29
+_NR64 = 30
 # --- per-block scratch rows in the state's precision ---------------------------
 # φ_{c+1} of a halo row; complete v_c (rings of 3)
 _PH, _VX, _VY = 0, 1, 4
@@ -78,20 +81,25 @@ def _numpy_error_model(fn):
 # LLVM must emit stay under its limit.
 
 @numba.njit(**_HELP)
-def _g_row(degr_fn, kin_fn, phi, r, g_delta, out, sg, sif):
-    """g and 1/f of φ = phi[r] into out[sg], out[sif]."""
+def _g_row(degr_fn, kin_fn, phi, r, g_delta, out, sg, sif, c):
+    """g and c/f of φ = phi[r] into out[sg], out[sif]."""
     for i in range(phi.shape[1]):
         g, dg, w, dw = degr_fn(np.float64(phi[r, i]))
         f, df = kin_fn(g, dg, g_delta)
         out[sg, i] = g
-        out[sif, i] = 1.0 / f
+        out[sif, i] = c / f
 
 
 @numba.njit(**_HELP)
-def _elem_row(energy_fn, stress_fn, ux, uy, m, inv, j_min, out, se, sp, sga, sgb, sge, energy, degr):
-    """Element row m (nodes m, m+1) of u: P⁰ → out[sp:sp+4]; if ``energy``, e → out[se]; if
-    ``degr``, g_e → out[sge], the corner mean of g on node rows out[sga], out[sgb]."""
+def _elem_row(energy_fn, stress_fn, ux, uy, m, inv, j_min, out, se, sq, sga, sgb, sge, energy, degr):
+    """Element row m (nodes m, m+1) of u.
+
+    out[sq:sq+4] = (Pxx ± Pxy, Pyx ± Pyy) of P⁰ (the divergence at a node is then
+    four products, see ``_div``); if ``energy``, e → out[se]; if ``degr``,
+    g_e/(2Δ) → out[sge], with g_e the corner mean of g on node rows out[sga], out[sgb].
+    """
     ne = ux.shape[1] - 1
+    ginv = 0.25 * inv
     for i in range(ne):
         a, b, c, d = np.float64(ux[m, i]), np.float64(ux[m, i + 1]), np.float64(ux[m + 1, i]), np.float64(ux[m + 1, i + 1])
         Fxx = 1.0 + ((b - a) + (d - c)) * inv
@@ -102,39 +110,48 @@ def _elem_row(energy_fn, stress_fn, ux, uy, m, inv, j_min, out, se, sp, sga, sgb
         if energy:
             out[se, i] = energy_fn(Fxx, Fxy, Fyx, Fyy, j_min)
         Pxx, Pxy, Pyx, Pyy = stress_fn(Fxx, Fxy, Fyx, Fyy, j_min)
-        out[sp, i] = Pxx
-        out[sp + 1, i] = Pxy
-        out[sp + 2, i] = Pyx
-        out[sp + 3, i] = Pyy
+        out[sq, i] = Pxx + Pxy
+        out[sq + 1, i] = Pxx - Pxy
+        out[sq + 2, i] = Pyx + Pyy
+        out[sq + 3, i] = Pyx - Pyy
         if degr:
-            out[sge, i] = 0.25 * (out[sga, i] + out[sga, i + 1] + out[sgb, i] + out[sgb, i + 1])
+            out[sge, i] = ginv * (out[sga, i] + out[sga, i + 1] + out[sgb, i] + out[sgb, i + 1])
 
 
 @numba.njit(**_HELP)
-def _ge_row(out, sga, sgb, sge):
-    """out[sge] = corner mean of g on node rows out[sga], out[sgb] (one element row)."""
-    for i in range(out.shape[1] - 1):
-        out[sge, i] = 0.25 * (out[sga, i] + out[sga, i + 1] + out[sgb, i] + out[sgb, i + 1])
+def _ge_row(out, sga, sgb, sge, nx, inv):
+    """out[sge] = g_e/(2Δ), g_e the corner mean of g on node rows out[sga], out[sgb] (one element row)."""
+    ginv = 0.25 * inv
+    for i in range(nx - 1):
+        out[sge, i] = ginv * (out[sga, i] + out[sga, i + 1] + out[sgb, i] + out[sgb, i + 1])
 
 
 @numba.njit(inline="always")
-def _div(s, pl, pu, gl, gu, i):
-    """One component of ∇·(g_e P⁰)/(2/Δ... ) at node i between element rows l (below) and u (above):
-    pl, pu are the rows of the component's ∂x part (pl+1, pu+1 its ∂y part), gl, gu the g_e rows."""
-    ur, ul, lr, ll = s[gu, i], s[gu, i - 1], s[gl, i], s[gl, i - 1]
-    dx = ur * s[pu, i] - ul * s[pu, i - 1] + lr * s[pl, i] - ll * s[pl, i - 1]
-    dy = ur * s[pu + 1, i] - lr * s[pl + 1, i] + ul * s[pu + 1, i - 1] - ll * s[pl + 1, i - 1]
-    return dx + dy
+def _div(s, ql, qu, gl, gu, i):
+    """One component of ∇·(g_e P⁰) at node i between element rows l (below) and u (above).
+
+    With Q± = P_·x ± P_·y in rows q, q+1 and g_e/(2Δ) in rows g: the four
+    elements contribute +g Q⁺ (upper right), −g Q⁻ (upper left), +g Q⁻ (lower
+    right), −g Q⁺ (lower left) — Eq. (A.10) regrouped.
+    """
+    return (s[gu, i] * s[qu, i] - s[gu, i - 1] * s[qu + 1, i - 1]) + \
+        (s[gl, i] * s[ql + 1, i] - s[gl, i - 1] * s[ql, i - 1])
 
 
 @numba.njit(**_HELP)
-def _complete_v(vpx, vpy, r, s, pl, pu, gl, gu, sif, inv, c5, wx, rw, wy, rwy, left, right):
-    """v = vp[r] + c5 ∇·(g_e P⁰)/f on node row r → wx[rw], wy[rwy] (stored precision)."""
+def _complete_v(vpx, vpy, r, s, ql, qu, gl, gu, sif, wx, rw, wy, rwy, left, right, second):
+    """v_c on node row r → wx[rw], wy[rwy] (stored precision): if ``second``, the partial
+    sum vp[r] plus 5Δt/12 ∇·(g_e P⁰)/f (s[sif] holds 5Δt/12f), else a copy of vp[r]."""
     nx = vpx.shape[1]
-    for i in range(1, nx - 1):
-        fi = s[sif, i]
-        wx[rw, i] = vpx[r, i] + c5 * (_div(s, pl, pu, gl, gu, i) * inv * fi)
-        wy[rwy, i] = vpy[r, i] + c5 * (_div(s, pl + 2, pu + 2, gl, gu, i) * inv * fi)
+    if second:
+        for i in range(1, nx - 1):
+            fi = s[sif, i]
+            wx[rw, i] = vpx[r, i] + _div(s, ql, qu, gl, gu, i) * fi
+            wy[rwy, i] = vpy[r, i] + _div(s, ql + 2, qu + 2, gl, gu, i) * fi
+    else:
+        for i in range(1, nx - 1):
+            wx[rw, i] = vpx[r, i]
+            wy[rwy, i] = vpy[r, i]
     if left == MIRROR:
         wx[rw, 0] = wx[rw, 1]
         wy[rwy, 0] = wy[rwy, 1]
@@ -148,6 +165,29 @@ def _complete_v(vpx, vpy, r, s, pl, pu, gl, gu, sif, inv, c5, wx, rw, wy, rwy, l
     else:
         wx[rw, k] = vpx[r, k]
         wy[rwy, k] = vpy[r, k]
+
+
+@numba.njit(**_HELP)
+def _damping_row(vs, rl, rc, ru, etas, spans, sc, slx, sly):
+    """η∇²v on the node row held in ring slot rc of vs (rl below, ru above) → sc[slx], sc[sly];
+    ``etas`` is η/Δ² per column, evaluated on the column spans [a, b) of ``spans`` only
+    (those with η ≠ 0; the rows hold zeros elsewhere)."""
+    xl, xc, xu = _VX + rl, _VX + rc, _VX + ru
+    yl, yc, yu = _VY + rl, _VY + rc, _VY + ru
+    for s in range(spans.shape[0]):
+        _damping_span(vs, xl, xc, xu, yl, yc, yu, etas, spans[s, 0], spans[s, 1], sc, slx, sly)
+
+
+@numba.njit(**_HELP)
+def _damping_span(vs, xl, xc, xu, yl, yc, yu, etas, a, b, sc, slx, sly):
+    for i in range(a, b):
+        e = etas[i]
+        vx = np.float64(vs[xc, i])
+        vy = np.float64(vs[yc, i])
+        sc[slx, i] = e * (np.float64(vs[xc, i + 1]) + np.float64(vs[xc, i - 1]) + np.float64(vs[xu, i])
+                          + np.float64(vs[xl, i]) - 4.0 * vx)
+        sc[sly, i] = e * (np.float64(vs[yc, i + 1]) + np.float64(vs[yc, i - 1]) + np.float64(vs[yu, i])
+                          + np.float64(vs[yl, i]) - 4.0 * vy)
 
 
 @numba.njit(**_HELP)
@@ -206,38 +246,54 @@ def _dissipation(phi1, phi0, r):
 
 
 @numba.njit(**_HELP)
-def _first_force_1(sc, pl, pu, gl, gu, sif2, srf, vs, rl, rc, ru, eta, u0, a, u1, v1, j, left, right,
-                   inv, ih2, dt, dt6, dt12):
-    """One component of the first force on node row j: a_c → a, u_{c+1} → u1, partial v_{c+1} → v1."""
-    nx = u0.shape[1]
+def _first_force(sc, ql, qu, gl, gu, sif2, srf, vs, rv, ux0, uy0, ax, ay, ux1, uy1, vx1, vy1, j, left, right,
+                 dt, dt6, dt12):
+    """Node row j: a_c (first force) → a, u_{c+1} → u1, the partial Beeman sum of v_{c+1} → v1."""
+    nx = ux0.shape[1]
     for i in range(1, nx - 1):
-        fx = _div(sc, pl, pu, gl, gu, i) * inv
         fi = sc[sif2, i]
-        vx = np.float64(vs[rc, i])
-        lx = (np.float64(vs[rc, i + 1]) + np.float64(vs[rc, i - 1]) + np.float64(vs[ru, i])
-              + np.float64(vs[rl, i]) - 4.0 * vx) * ih2
+        rf = sc[srf, i]
+        vx = np.float64(vs[_VX + rv, i])
+        vy = np.float64(vs[_VY + rv, i])
         # ã − ∇·(g_e P⁰(u_{c+1}))/f: the part of step c's second acceleration known now
-        tx = eta[i] * lx - sc[srf, i] * vx
-        anx = fx * fi + tx
-        apx = np.float64(a[j, i])
-        u1[j, i] = np.float64(u0[j, i]) + vx * dt + (4.0 * anx - apx) * dt6
-        v1[j, i] = vx + (5.0 * tx + 8.0 * anx - apx) * dt12
-        a[j, i] = anx
+        tx = sc[_LX, i] - rf * vx
+        ty = sc[_LY, i] - rf * vy
+        anx = _div(sc, ql, qu, gl, gu, i) * fi + tx
+        any_ = _div(sc, ql + 2, qu + 2, gl, gu, i) * fi + ty
+        apx = np.float64(ax[j, i])
+        apy = np.float64(ay[j, i])
+        ux1[j, i] = np.float64(ux0[j, i]) + vx * dt + (4.0 * anx - apx) * dt6
+        uy1[j, i] = np.float64(uy0[j, i]) + vy * dt + (4.0 * any_ - apy) * dt6
+        vx1[j, i] = vx + (5.0 * tx + 8.0 * anx - apx) * dt12
+        vy1[j, i] = vy + (5.0 * ty + 8.0 * any_ - apy) * dt12
+        ax[j, i] = anx
+        ay[j, i] = any_
     k = nx - 1
+    cx, cy = _VX + rv, _VY + rv
     if left == MIRROR:
-        u1[j, 0] = u1[j, 1]
-        v1[j, 0] = v1[j, 1]
-        a[j, 0] = a[j, 1]
+        ux1[j, 0] = ux1[j, 1]
+        uy1[j, 0] = uy1[j, 1]
+        vx1[j, 0] = vx1[j, 1]
+        vy1[j, 0] = vy1[j, 1]
+        ax[j, 0] = ax[j, 1]
+        ay[j, 0] = ay[j, 1]
     else:
-        u1[j, 0] = u0[j, 0]
-        v1[j, 0] = vs[rc, 0]
+        ux1[j, 0] = ux0[j, 0]
+        uy1[j, 0] = uy0[j, 0]
+        vx1[j, 0] = vs[cx, 0]
+        vy1[j, 0] = vs[cy, 0]
     if right == MIRROR:
-        u1[j, k] = u1[j, k - 1]
-        v1[j, k] = v1[j, k - 1]
-        a[j, k] = a[j, k - 1]
+        ux1[j, k] = ux1[j, k - 1]
+        uy1[j, k] = uy1[j, k - 1]
+        vx1[j, k] = vx1[j, k - 1]
+        vy1[j, k] = vy1[j, k - 1]
+        ax[j, k] = ax[j, k - 1]
+        ay[j, k] = ay[j, k - 1]
     else:
-        u1[j, k] = u0[j, k]
-        v1[j, k] = vs[rc, k]
+        ux1[j, k] = ux0[j, k]
+        uy1[j, k] = uy0[j, k]
+        vx1[j, k] = vs[cx, k]
+        vy1[j, k] = vs[cy, k]
 
 
 @numba.njit(**_HELP)
@@ -252,7 +308,7 @@ def _copy_row(src, r, dst, rd):
 def _sweep(energy_fn, stress_fn, degr_fn, kin_fn,
            phi0, ux0, uy0, vx0, vy0, ax, ay,
            phi1, ux1, uy1, vx1, vy1,
-           eta, left, right, dt, h, kappa, chi, e_c, g_delta, j_min,
+           etas, spans, left, right, dt, h, kappa, chi, e_c, g_delta, j_min,
            second, nblocks, scratch, scratch_s, red):
     """One sweep: (φ_c, u_c, v_c partial if ``second`` else complete, a_{c−1})
     → (φ_{c+1}, u_{c+1}, v_{c+1} partial, a_c in place); red[r] = Σ_row (Δφ)²."""
@@ -278,38 +334,43 @@ def _sweep(energy_fn, stress_fn, degr_fn, kin_fn,
             continue
         sc = scratch[b]
         ss = scratch_s[b]
-        # prologue: g(φ_c) on node row j0−1 (and j0−2), element row j0−2
+        for i in range(nx):
+            sc[_LX, i] = 0.0
+            sc[_LY, i] = 0.0
+        # prologue: g(φ_c) on node rows j0−2, j0−1; element row j0−2
         if second:
             for r in range(max(j0 - 2, 0), j0):
-                _g_row(degr_fn, kin_fn, phi0, r, g_delta, sc, _G1 + r % 2, _IF1 + r % 2)
+                _g_row(degr_fn, kin_fn, phi0, r, g_delta, sc, _G1 + r % 2, _IF1 + r % 2, c5)
         if j0 - 2 >= 0:
             m = j0 - 2
             if second:
-                _elem_row(energy_fn, stress_fn, ux0, uy0, m, inv, j_min, sc, _E + m % 2, _P + 4 * (m % 3),
+                _elem_row(energy_fn, stress_fn, ux0, uy0, m, inv, j_min, sc, _E + m % 2, _Q + 4 * (m % 3),
                           _G1 + m % 2, _G1 + (m + 1) % 2, _GE1 + m % 2, True, True)
             else:
-                _elem_row(energy_fn, stress_fn, ux0, uy0, m, inv, j_min, sc, _E + m % 2, _P + 4 * (m % 3),
+                _elem_row(energy_fn, stress_fn, ux0, uy0, m, inv, j_min, sc, _E + m % 2, _Q + 4 * (m % 3),
                           0, 0, 0, True, False)
         for k in range(j0 - 1, j1 + 1):
             # 1. g(φ_c) on node row k+1; e, P⁰ (and g_e(φ_c)) of element row k
             if second and k + 1 <= ny - 1:
                 r = k + 1
-                _g_row(degr_fn, kin_fn, phi0, r, g_delta, sc, _G1 + r % 2, _IF1 + r % 2)
+                _g_row(degr_fn, kin_fn, phi0, r, g_delta, sc, _G1 + r % 2, _IF1 + r % 2, c5)
             if k <= ny - 2:
                 if second:
-                    _elem_row(energy_fn, stress_fn, ux0, uy0, k, inv, j_min, sc, _E + k % 2, _P + 4 * (k % 3),
+                    _elem_row(energy_fn, stress_fn, ux0, uy0, k, inv, j_min, sc, _E + k % 2, _Q + 4 * (k % 3),
                               _G1 + k % 2, _G1 + (k + 1) % 2, _GE1 + k % 2, True, True)
                 else:
-                    _elem_row(energy_fn, stress_fn, ux0, uy0, k, inv, j_min, sc, _E + k % 2, _P + 4 * (k % 3),
+                    _elem_row(energy_fn, stress_fn, ux0, uy0, k, inv, j_min, sc, _E + k % 2, _Q + 4 * (k % 3),
                               0, 0, 0, True, False)
-            # 2. complete v_c on node row k
+            # 2. complete v_c on node row k, then η∇²v_c on row k−1
             rv = k % 3
             if second and k >= 1 and k <= ny - 2:
-                _complete_v(vx0, vy0, k, sc, _P + 4 * ((k - 1) % 3), _P + 4 * (k % 3), _GE1 + (k - 1) % 2,
-                            _GE1 + k % 2, _IF1 + k % 2, inv, c5, ss, _VX + rv, ss, _VY + rv, left, right)
+                _complete_v(vx0, vy0, k, sc, _Q + 4 * ((k - 1) % 3), _Q + 4 * (k % 3), _GE1 + (k - 1) % 2,
+                            _GE1 + k % 2, _IF1 + k % 2, ss, _VX + rv, ss, _VY + rv, left, right, True)
             else:
                 _copy_row(vx0, k, ss, _VX + rv)
                 _copy_row(vy0, k, ss, _VY + rv)
+            if k >= j0 + 1:
+                _damping_row(ss, (k - 2) % 3, (k - 1) % 3, rv, etas, spans, sc, _LX, _LY)
             # 3. φ_{c+1} on node row k, with g, 1/f and rate/f of it
             q = k % 2
             if k >= 1 and k <= ny - 2:
@@ -320,22 +381,16 @@ def _sweep(energy_fn, stress_fn, degr_fn, kin_fn,
                 if own:
                     red[k] = _dissipation(phi1, phi0, k)
             else:
-                _g_row(degr_fn, kin_fn, phi0, k, g_delta, sc, _G2 + q, _IF2 + q)
+                _g_row(degr_fn, kin_fn, phi0, k, g_delta, sc, _G2 + q, _IF2 + q, 1.0)
             # 4. g_e(φ_{c+1}) of element row k−1
             if k >= j0:
-                _ge_row(sc, _G2 + (k - 1) % 2, _G2 + q, _GE2 + (k - 1) % 2)
+                _ge_row(sc, _G2 + (k - 1) % 2, _G2 + q, _GE2 + (k - 1) % 2, nx, inv)
             # 5. node row k−1: first force, a_c, u_{c+1}, partial v_{c+1}
             if k >= j0 + 1:
                 j = k - 1
-                pl = _P + 4 * ((j - 1) % 3)
-                pu = _P + 4 * (j % 3)
-                gl = _GE2 + (j - 1) % 2
-                gu = _GE2 + j % 2
-                rl, rc, ru = (j - 1) % 3, j % 3, (j + 1) % 3
-                _first_force_1(sc, pl, pu, gl, gu, _IF2 + j % 2, _RF + j % 2, ss, _VX + rl, _VX + rc, _VX + ru,
-                               eta, ux0, ax, ux1, vx1, j, left, right, inv, ih2, dt, dt6, dt12)
-                _first_force_1(sc, pl + 2, pu + 2, gl, gu, _IF2 + j % 2, _RF + j % 2, ss, _VY + rl, _VY + rc,
-                               _VY + ru, eta, uy0, ay, uy1, vy1, j, left, right, inv, ih2, dt, dt6, dt12)
+                _first_force(sc, _Q + 4 * ((j - 1) % 3), _Q + 4 * (j % 3), _GE2 + (j - 1) % 2, _GE2 + j % 2,
+                             _IF2 + j % 2, _RF + j % 2, ss, j % 3, ux0, uy0, ax, ay, ux1, uy1, vx1, vy1, j,
+                             left, right, dt, dt6, dt12)
 
 
 @numba.njit(**_OPTS)
@@ -353,16 +408,33 @@ def _finish(energy_fn, stress_fn, degr_fn, kin_fn, phi, ux, uy, vx, vy, left, ri
             continue
         sc = scratch[b]
         r = j0 - 1
-        _g_row(degr_fn, kin_fn, phi, r, g_delta, sc, _G1 + r % 2, _IF1 + r % 2)
+        _g_row(degr_fn, kin_fn, phi, r, g_delta, sc, _G1 + r % 2, _IF1 + r % 2, c5)
         for r in range(j0, j1 + 1):
-            _g_row(degr_fn, kin_fn, phi, r, g_delta, sc, _G1 + r % 2, _IF1 + r % 2)
+            _g_row(degr_fn, kin_fn, phi, r, g_delta, sc, _G1 + r % 2, _IF1 + r % 2, c5)
             m = r - 1
-            _elem_row(energy_fn, stress_fn, ux, uy, m, inv, j_min, sc, 0, _P + 4 * (m % 3),
+            _elem_row(energy_fn, stress_fn, ux, uy, m, inv, j_min, sc, 0, _Q + 4 * (m % 3),
                       _G1 + m % 2, _G1 + r % 2, _GE1 + m % 2, False, True)
             if r >= j0 + 1:
                 j = r - 1
-                _complete_v(vx, vy, j, sc, _P + 4 * ((j - 1) % 3), _P + 4 * (j % 3), _GE1 + (j - 1) % 2,
-                            _GE1 + j % 2, _IF1 + j % 2, inv, c5, vx, j, vy, j, left, right)
+                _complete_v(vx, vy, j, sc, _Q + 4 * ((j - 1) % 3), _Q + 4 * (j % 3), _GE1 + (j - 1) % 2,
+                            _GE1 + j % 2, _IF1 + j % 2, vx, j, vy, j, left, right, True)
+
+
+def _nonzero_spans(eta: np.ndarray) -> np.ndarray:
+    """Column spans [a, b) of interior columns (1 … nx−2) where η ≠ 0, shape (m, 2)."""
+    nz = np.zeros(eta.shape[0] + 1, dtype=bool)
+    nz[1:-2] = eta[1:-1] != 0.0
+    edges = np.flatnonzero(np.diff(np.concatenate(([False], nz)).astype(np.int8)))
+    return np.ascontiguousarray(edges.reshape(-1, 2), dtype=np.int64)
+
+
+def _row_stride(nx: int) -> int:
+    """Scratch row length: ≥ nx, a multiple of 8 elements and an odd number of 64-byte lines
+    (for float64) so that the rows of a block do not all fall in the same L1 cache sets."""
+    w = -(-nx // 8) * 8
+    if (w // 8) % 2 == 0:
+        w += 8
+    return w
 
 
 def default_blocks(ny: int) -> int:
@@ -387,6 +459,8 @@ class CpuStepper:
             ENERGIES[params.energy].energy, ENERGIES[params.energy].stress,
             DEGRADATIONS[params.degradation].fn, KINETICS[params.kinetic].fn))
         self.damping = np.zeros(grid.nx) if damping is None else np.ascontiguousarray(damping, dtype=np.float64)
+        self._etas = self.damping / (grid.spacing * grid.spacing)  # η/Δ², the damping force's prefactor
+        self._spans = _nonzero_spans(self.damping)
         self.nblocks = nblocks or default_blocks(grid.ny)
         self._spare: dict | None = None
         self._scratch: tuple | None = None
@@ -395,8 +469,10 @@ class CpuStepper:
         if self._spare is None or self._spare["phi"].dtype != s.dtype or self._spare["phi"].shape != s.phi.shape:
             self._spare = {k: np.empty_like(s.phi) for k in ("phi", "ux", "uy", "vx", "vy")}
         nx, ny = s.phi.shape[1], s.phi.shape[0]
-        if self._scratch is None or self._scratch[1].dtype != s.dtype or self._scratch[0].shape[2] != nx:
-            self._scratch = (np.empty((self.nblocks, _NR64, nx)), np.empty((self.nblocks, _NRS, nx), s.dtype),
+        if (self._scratch is None or self._scratch[1].dtype != s.dtype or self._scratch[0].shape[2] != _row_stride(nx)
+                or self._scratch[2].shape[0] != ny):
+            w = _row_stride(nx)
+            self._scratch = (np.empty((self.nblocks, _NR64, w)), np.empty((self.nblocks, _NRS, w), s.dtype),
                              np.zeros(ny))
         return self._spare, self._scratch
 
@@ -407,7 +483,7 @@ class CpuStepper:
             n += sum(a.nbytes for a in self._spare.values())
         if self._scratch is not None:
             n += sum(a.nbytes for a in self._scratch)
-        return n + self.damping.nbytes
+        return n + self.damping.nbytes + self._etas.nbytes
 
     def _swap(self, s: State, sp: dict) -> None:
         new = (sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"])
@@ -426,7 +502,7 @@ class CpuStepper:
         scale = c.spacing * c.spacing / (c.chi * c.dt)
         for n in range(nsteps):
             _sweep(en, st, dg, kn, s.phi, s.ux, s.uy, s.vx, s.vy, s.ax, s.ay,
-                   sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"], self.damping, left, right,
+                   sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"], self._etas, self._spans, left, right,
                    c.dt, c.spacing, c.kappa, c.chi, c.e_c, c.g_delta, c.j_min, n > 0, self.nblocks,
                    scr, scr_s, red)
             self._swap(s, sp)

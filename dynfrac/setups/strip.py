@@ -108,11 +108,23 @@ class StripSetup:
         d = np.sqrt(dx * dx + y * y)
         return crack_profile(d, self.crack_width)
 
-    def far_field(self) -> dict[str, np.ndarray]:
-        """The column appended by the treadmill: intact, uniform uniaxial strain, at rest."""
+    def far_field(self, state: State | None = None) -> dict[str, np.ndarray]:
+        """The column appended by the treadmill: intact, strained, at rest.
+
+        It is the rightmost column of the relaxed initial state (stored in
+        ``state.extra['far_field']``), so that it joins the held right edge
+        smoothly even when the box is too short for the strain to become
+        uniform; without a state, the ideal uniform uniaxial column
+        (u_x = 0, u_y = 2δ_y y/H).
+        """
         ny = self.grid.ny
-        return {"phi": np.ones(ny), "ux": np.zeros(ny), "uy": self.strain * self.y,
-                "vx": np.zeros(ny), "vy": np.zeros(ny), "ax": np.zeros(ny), "ay": np.zeros(ny)}
+        col = {"phi": np.ones(ny), "ux": np.zeros(ny), "uy": self.strain * self.y,
+               "vx": np.zeros(ny), "vy": np.zeros(ny), "ax": np.zeros(ny), "ay": np.zeros(ny)}
+        ff = state.extra.get("far_field") if state is not None else None
+        if ff is not None:
+            col["ux"] = np.asarray(ff["ux"], dtype=np.float64)
+            col["uy"] = np.asarray(ff["uy"], dtype=np.float64)
+        return col
 
     def initial_state(self, dtype=np.float64, log=None) -> tuple[State, RelaxationReport]:
         """Relaxed initial state (float64 solve, then cast) with the symmetry-breaking noise."""
@@ -123,6 +135,7 @@ class StripSetup:
         stress_scale = float(np.abs(self.params_stress_scale()))
         report = relax(self.params, g, phi, ux, uy, self.relax_boundaries, tol=self.relax_tol,
                        max_iter=self.relax_max_iter, stress_scale=stress_scale, log=log)
+        far = {"ux": ux[:, -1].tolist(), "uy": uy[:, -1].tolist()}
         if self.noise > 0:
             rng = np.random.default_rng(self.seed)
             ux[1:-1, 1:-1] += self.noise * rng.standard_normal((g.ny - 2, g.nx - 2))
@@ -132,6 +145,7 @@ class StripSetup:
         s.ux[...] = ux
         s.uy[...] = uy
         s.extra["x0"] = 0.0
+        s.extra["far_field"] = far
         return s, report
 
     def params_stress_scale(self) -> float:
@@ -153,7 +167,7 @@ class StripSetup:
         if k <= 0:
             return 0
         k = min(k, self.grid.nx - 2)
-        ff = self.far_field()
+        ff = self.far_field(state)
         for name, col in ff.items():
             a = getattr(state, name)
             a[:, :-k] = a[:, k:].copy()

@@ -71,14 +71,17 @@ def test_treadmill_shift_is_exact(relaxed):
     k = st.treadmill_shift(s, x_tip)
     assert k == k_expected
     assert s.extra["x0"] == pytest.approx(k * 0.2)
-    ff = st.far_field()
+    ff = st.far_field(s)
     for name, arr in s.arrays().items():
         assert np.array_equal(arr[:, :-k], before[name][:, k:]), name
         for c in range(1, k + 1):
             assert np.array_equal(arr[:, -c], ff[name]), name
-    # the appended column is the intact uniform state: φ = 1, u_y = 2δ_y y/H
-    assert np.all(s.phi[:, -1] == 1.0)
+    # the appended column is the intact, strained, resting right column of the relaxed state
+    assert np.all(s.phi[:, -1] == 1.0) and np.all(s.vx[:, -1] == 0.0) and np.all(s.ay[:, -1] == 0.0)
+    assert np.array_equal(s.uy[:, -1], s0.uy[:, -1]) and np.array_equal(s.ux[:, -1], s0.ux[:, -1])
     assert s.uy[-1, -1] == pytest.approx(st.delta_y) and s.uy[0, -1] == pytest.approx(-st.delta_y)
+    # ... which is the uniform uniaxial strain to within the box's decay (1e-2 of δ_y here)
+    assert np.abs(s.uy[:, -1] - st.strain * st.y).max() < 1e-2 * st.delta_y
     # no shift while the tip is behind the centre
     assert st.treadmill_shift(s, s.extra["x0"] + (st.centre_col - 1) * 0.2) == 0
 

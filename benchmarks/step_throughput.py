@@ -1,0 +1,304 @@
+"""Step throughput of the ``reference`` (NumPy) and ``cpu`` (Numba) steppers.
+
+    python benchmarks/step_throughput.py [--quick] [--no-write] [--threads N]
+
+Measures, in one run:
+
+* node-steps per second of both steppers at 512² and 1024² nodes, float64
+  and float32, for the neo-Hookean and the linear energy (KKL degradation,
+  kinetic g_δ, e_c = 0.1, β = 0.28, Δt = 8·10⁻⁴, Δ = 0.2), on a realistic
+  state: φ = 1 with a fully broken band (φ = 0, 5 rows) along the middle
+  from the left (mirror) edge to the centre, uniform strain u_y = ε (y − H/2)
+  with ε = 0.02, small random v (σ = 10⁻³), a = 0, Kelvin damping ramping
+  from 0 to 0.5 over the 10 % of columns next to the right (fixed) edge.
+  Compile time is excluded (each stepper is warmed up first); every figure
+  is the best of several repeats (the machine may be shared: compare ratios
+  within one run). The cpu stepper is timed with ``step(state, 20)``, the
+  reference with a few single steps;
+* the machine's copy bandwidth: bytes read + written per second by
+  ``np.copyto`` (one thread) and by a parallel Numba copy loop, on arrays
+  much larger than the last-level cache, best of several (the larger of the
+  two is the bandwidth used below);
+* the bandwidth floor: 7 fields (φ, u_x, u_y, v_x, v_y, a_x, a_y) read and
+  written once per step is 14 × itemsize bytes per node-step, and the
+  fraction of it reached = node-steps/s × floor bytes / bandwidth;
+* the cpu stepper's speed-up over the reference;
+* peak memory per node: the state plus everything the stepper allocates
+  (spare buffers, scratch, temporaries), traced with ``tracemalloc`` from
+  the stepper's construction through its first steps.
+
+The results table (with the machine, Numba threads, date and versions) is
+written between markers into ``benchmarks/RESULTS.md`` (``--no-write``:
+print only).
+"""
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import os
+import platform
+import re
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from dynfrac.kernels.common import FIELDS, Boundaries, Grid, State
+from dynfrac.kernels.cpu import CpuStepper
+from dynfrac.kernels.reference import ReferenceStepper
+from dynfrac.model import ModelParameters
+
+DT = 8e-4
+SPACING = 0.2
+STRAIN = 0.02
+CPU_STEPS = 20  # steps per CpuStepper.step call
+RESULTS = Path(__file__).with_name("RESULTS.md")
+BEGIN, END = "<!-- step_throughput:begin -->", "<!-- step_throughput:end -->"
+
+
+# --- the benchmark state --------------------------------------------------------
+
+def realistic_state(n: int, dtype) -> tuple[Grid, State, np.ndarray, Boundaries]:
+    grid = Grid(n, n, SPACING)
+    ny, nx = grid.shape
+    y = (np.arange(ny) - (ny - 1) / 2)[:, None] * SPACING
+    rng = np.random.default_rng(12345)
+    s = State.zeros(grid, np.float64)
+    s.phi[ny // 2 - 2: ny // 2 + 3, : nx // 2] = 0.0
+    s.uy[:] = STRAIN * y
+    s.vx[:] = rng.normal(0.0, 1e-3, grid.shape)
+    s.vy[:] = rng.normal(0.0, 1e-3, grid.shape)
+    s = State(*(getattr(s, k).astype(dtype) for k in FIELDS))
+    layer = max(1, nx // 10)
+    damping = np.zeros(nx)
+    damping[nx - layer:] = np.linspace(0.0, 0.5, layer)
+    return grid, s, damping, Boundaries("mirror", "fixed")
+
+
+def params(energy: str) -> ModelParameters:
+    return ModelParameters(energy=energy, degradation="kkl", kinetic="g_delta", e_c=0.1, beta=0.28)
+
+
+# --- machine ----------------------------------------------------------------------
+
+def cpu_model() -> str:
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def last_level_cache_bytes() -> int:
+    best = 0
+    base = Path("/sys/devices/system/cpu/cpu0/cache")
+    for d in base.glob("index*"):
+        try:
+            size = (d / "size").read_text().strip()
+        except OSError:
+            continue
+        m = re.fullmatch(r"(\d+)([KMG]?)", size)
+        if m:
+            best = max(best, int(m.group(1)) * {"": 1, "K": 1 << 10, "M": 1 << 20, "G": 1 << 30}[m.group(2)])
+    return best or (32 << 20)
+
+
+@numba.njit(parallel=True, nogil=True)
+def _parallel_copy(dst, src, nchunks):
+    n = src.size
+    for c in numba.prange(nchunks):
+        for k in range(c * n // nchunks, (c + 1) * n // nchunks):
+            dst[k] = src[k]
+
+
+def copy_bandwidth(nbytes: int, repeats: int) -> dict[str, float]:
+    """Best bytes read + written per second of np.copyto and of a parallel copy."""
+    n = nbytes // 8
+    src = np.ones(n)
+    dst = np.zeros(n)
+    out = {}
+    chunks = 16 * numba.get_num_threads()
+    _parallel_copy(dst[:1024], src[:1024], 4)
+    for name, fn in (("np.copyto", lambda: np.copyto(dst, src)),
+                     ("parallel", lambda: _parallel_copy(dst, src, chunks))):
+        fn()
+        best = float("inf")
+        for _ in range(repeats):
+            t = time.perf_counter()
+            fn()
+            best = min(best, time.perf_counter() - t)
+        out[name] = 2.0 * src.nbytes / best
+    del src, dst
+    return out
+
+
+# --- timing -----------------------------------------------------------------------
+
+def time_stepper(stepper, s: State, steps_per_call: int, repeats: int) -> float:
+    """Best seconds per step over ``repeats`` calls of ``step(s, steps_per_call)``."""
+    best = float("inf")
+    for _ in range(repeats):
+        t = time.perf_counter()
+        stepper.step(s, steps_per_call)
+        best = min(best, (time.perf_counter() - t) / steps_per_call)
+    if not s.is_finite():
+        raise RuntimeError("benchmark state blew up")
+    return best
+
+
+def peak_bytes(make, s: State, steps: int) -> int:
+    """State bytes + peak bytes traced while building the stepper and taking ``steps`` steps."""
+    state_bytes = sum(getattr(s, k).nbytes for k in FIELDS)
+    tracemalloc.start()
+    try:
+        st = make()
+        st.step(s, steps)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    return state_bytes + peak
+
+
+def run(quick: bool) -> dict:
+    sizes = (512, 1024)
+    energies = ("neo-hookean", "linear")
+    dtypes = (np.float64, np.float32)
+    cpu_repeats = 3 if quick else 7
+    info = {
+        "cpu": cpu_model(),
+        "cores": os.cpu_count(),
+        "threads": numba.get_num_threads(),
+        "date": _dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z"),
+        "versions": (f"Python {platform.python_version()}, NumPy {np.__version__}, Numba {numba.__version__}, "
+                     f"llvmlite {__import__('llvmlite').__version__}"),
+        "load": os.getloadavg() if hasattr(os, "getloadavg") else None,
+        "quick": quick,
+    }
+    llc = last_level_cache_bytes()
+    copy_bytes = int(min(max(4 * llc, 256 << 20), (512 << 20) if quick else (2 << 30)))
+    bw = copy_bandwidth(copy_bytes, 3 if quick else 5)
+    info["copy_bytes"] = copy_bytes
+    info["llc"] = llc
+    info["bw"] = bw
+    bandwidth = max(bw.values())
+    print(f"copy bandwidth ({copy_bytes / 2**20:.0f} MiB arrays): "
+          + ", ".join(f"{k} {v / 1e9:.1f} GB/s" for k, v in bw.items()), flush=True)
+
+    rows = []
+    for energy in energies:
+        p = params(energy)
+        for dtype in dtypes:
+            # compile (and warm) both steppers on a small grid first: tracing and timing exclude it
+            g16, s16, d16, b16 = realistic_state(16, dtype)
+            CpuStepper(p, g16, DT, b16, d16).step(s16.copy(), 2)
+            ReferenceStepper(p, g16, DT, b16, d16).step(s16.copy(), 1)
+        for n in sizes:
+            for dtype in dtypes:
+                grid, s0, damping, bcs = realistic_state(n, dtype)
+                nodes = grid.nodes
+                res = {"energy": energy, "n": n, "dtype": np.dtype(dtype).name}
+                # cpu
+                mk_cpu = lambda: CpuStepper(p, grid, DT, bcs, damping)  # noqa: E731
+                s = s0.copy()
+                res["cpu_bpn"] = peak_bytes(mk_cpu, s, 2) / nodes
+                cpu = mk_cpu()
+                cpu.step(s, CPU_STEPS)  # warm-up
+                res["cpu"] = nodes / time_stepper(cpu, s, CPU_STEPS, cpu_repeats)
+                # reference
+                mk_ref = lambda: ReferenceStepper(p, grid, DT, bcs, damping)  # noqa: E731
+                s = s0.copy()
+                res["ref_bpn"] = peak_bytes(mk_ref, s, 1) / nodes
+                ref = mk_ref()
+                ref_repeats = (2 if n >= 1024 else 3) if quick else (3 if n >= 1024 else 5)
+                res["ref"] = nodes / time_stepper(ref, s, 1, ref_repeats)
+                floor = 14 * np.dtype(dtype).itemsize
+                res["floor"] = floor
+                res["cpu_frac"] = res["cpu"] * floor / bandwidth
+                res["ref_frac"] = res["ref"] * floor / bandwidth
+                rows.append(res)
+                print(f"{energy:11s} {n:4d}² {res['dtype']:7s}  reference {res['ref']:.3e}  cpu {res['cpu']:.3e} "
+                      f"node-steps/s  ({res['cpu_frac']:.0%} of floor, ×{res['cpu'] / res['ref']:.0f}; "
+                      f"{res['cpu_bpn']:.0f} B/node)", flush=True)
+    info["load_end"] = os.getloadavg() if hasattr(os, "getloadavg") else None
+    return {"info": info, "rows": rows, "bandwidth": bandwidth}
+
+
+# --- report -----------------------------------------------------------------------
+
+def markdown(result: dict) -> str:
+    info, rows, bw = result["info"], result["rows"], result["bandwidth"]
+    load = info["load"]
+    lines = [
+        BEGIN,
+        "## Step throughput (`benchmarks/step_throughput.py`" + (" --quick" if info["quick"] else "") + ")",
+        "",
+        f"- machine: {info['cpu']}, {info['cores']} cores, Numba threads: {info['threads']} "
+        f"(layer: {numba.threading_layer()})",
+        f"- date: {info['date']}; {info['versions']}",
+        f"- load average at start / end: "
+        + (f"{load[0]:.2f} / {info['load_end'][0]:.2f}" if load else "n/a")
+        + " (a shared machine: compare ratios within this table)",
+        f"- copy bandwidth (read + written, {info['copy_bytes'] / 2**20:.0f} MiB arrays, last-level cache "
+        f"{info['llc'] / 2**20:.0f} MiB): "
+        + ", ".join(f"{k} {v / 1e9:.1f} GB/s" for k, v in info["bw"].items())
+        + f"; **{bw / 1e9:.1f} GB/s** used for the floor",
+        f"- floor: 14 × itemsize bytes per node-step (7 fields read + written once): 112 B (float64), "
+        f"56 B (float32) → {bw / 112:.2e} resp. {bw / 56:.2e} node-steps/s",
+        f"- cpu timed as `step(state, {CPU_STEPS})`, best of several calls; reference: best single step",
+        "",
+        "| energy | nodes | dtype | reference node-steps/s | cpu node-steps/s | cpu / reference "
+        "| cpu % of floor | reference % of floor | cpu B/node | reference B/node |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['energy']} | {r['n']}² | {r['dtype']} | {r['ref']:.3g} | {r['cpu']:.3g} | "
+            f"{r['cpu'] / r['ref']:.0f}× | {100 * r['cpu_frac']:.0f} % | {100 * r['ref_frac']:.1f} % | "
+            f"{r['cpu_bpn']:.0f} | {r['ref_bpn']:.0f} |")
+    lines += [
+        "",
+        "B/node: state + the stepper's spare buffers, scratch and temporaries (peak, traced with tracemalloc) "
+        "per node; target ≤ 150 B/node in float64.",
+        END,
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def write_results(text: str, path: Path = RESULTS) -> None:
+    if path.exists():
+        old = path.read_text()
+        if BEGIN in old and END in old:
+            head, rest = old.split(BEGIN, 1)
+            _, tail = rest.split(END, 1)
+            path.write_text(head + text.rstrip("\n") + tail)
+            return
+        path.write_text(old.rstrip("\n") + "\n\n" + text)
+        return
+    path.write_text("# Benchmark results\n\n" + text)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repeats, smaller bandwidth arrays")
+    ap.add_argument("--no-write", action="store_true", help=f"do not update {RESULTS.name}")
+    ap.add_argument("--threads", type=int, default=None, help="Numba threads (default: Numba's)")
+    args = ap.parse_args(argv)
+    if args.threads:
+        numba.set_num_threads(args.threads)
+    result = run(args.quick)
+    text = markdown(result)
+    print()
+    print(text)
+    if not args.no_write:
+        write_results(text)
+        print(f"updated {RESULTS}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,283 @@
+"""The centred seed crack for the J-integral (paper Appendix B; SPEC.md § Setups 2).
+
+Geometry. Strip of height H and width W (ξ), spacing Δ; rows j = 0 … ny−1 with
+y = 0 on the centre row (ny odd, ``y0 = −H/2``); columns i = 0 … nx−1 at
+x = iΔ. **Column 0 is x = 0** (``state.extra['x0'] = 0``, the convention of
+the whole run loop, which sets x0 = 0 at the start of every run; there is no
+treadmill, so it never moves): the strip centre is ``x_centre`` = (nx−1)Δ/2
+(nx is made odd so that it is a node column). A seed crack of half-length
+``crack_length`` (default 0.1·W) lies on y = 0 from x_centre − a to
+x_centre + a (φ = ½ at distance ``crack_width`` from that segment, as the
+strip's seed) and grows both ways. ``locate_tip`` — hence the run's ``x_tip``,
+``v``, ``d_over_H`` — tracks the *right-hand* tip (the most advanced φ = ½
+point in +x); the left tip is its mirror image up to the symmetry-breaking noise.
+
+Loading and boundaries. Grips u_y(±H/2) = ±δ_y, u_x(±H/2) = 0 (δ_y from 𝒲/Γ0
+with 𝒲 = H e(2δ_y/H), as the strip). Left and right columns are no-flux
+mirrors (∂_x of u, v, φ = 0) both in the static relaxation and during the run
+(``Boundaries('mirror', 'mirror')``). No treadmill: ``treadmill_shift`` is
+always 0 and the run ends (``crack_at_end``) when the right tip comes within
+``end_margin`` ξ (default: the edge damping band + 2ξ) of the right edge.
+
+Damping. Kelvin damping only in two symmetric edge bands of width
+``edge_width`` = max(damping.left_width, damping.right_width) (quadratic ramp to
+η at each edge); nothing behind the tip, so the fields seen by the J contours
+are undamped. A contour that would reach into a band is not evaluated (NaN).
+
+Measurements (``extra_columns``, written to timeseries.csv each tick by
+``observe``; all for the right tip, with the run's smoothed speed v = row['v']):
+
+- ``x_tip_left``: the left tip's x (most advanced φ = ½ point in −x), ξ;
+- ``J_b1``, ``J_b2``, ``J_b3``: the dynamic J-integral 𝒥 (μ ξ c_s,
+  ``diagnostics.jintegral.j_integral``, elastic + kinetic energy, outward normal)
+  over square boxes of sides ``boxes`` = (b1, b2, b3) centred on the tip
+  (default 0.3H, 0.45H, 0.6H, each clipped to H − 4Δ). NaN when v is not
+  finite, when the box does not fit the undamped part of the grid (its right
+  side past W − edge_width), or when it would reach within 2ξ of the left tip;
+- ``Jc_b1``, ``Jc_b2``, ``Jc_b3``: the convective part per unit tip speed,
+  ∮(U + T) n_x dC (μ ξ), so that 𝒥(v') = J_bk + (v' − v) Jc_bk for any other
+  estimate v' of the tip speed (𝒥 is affine in the speed used; e.g. a centred
+  rather than the run's trailing 1 ξ/c_s window);
+- ``E_b1``, ``E_b2``, ``E_b3``: the elastic + kinetic energy ∫(U + T) dA (μ ξ²) inside
+  the same boxes, centred exactly on the tip (fractional coverage of the boundary
+  elements, so it varies smoothly as the tip moves; ``box_energy``), with the
+  densities of ``j_integral`` (element centres, U = g_e e(F), T = corner mean of
+  ½ f|v|²). NaN when the J of that box is. For a non-steady crack the flux into
+  the moving box is 𝒥 = vΓ + dE_b/dt, so (𝒥 − dE_b/dt)/v is the fracture energy
+  with the non-steady (domain) term removed — ``dynfrac.analysis`` computes it
+  from these columns (a time derivative, so not a per-tick quantity);
+- ``Gamma_J`` = J_b2 / v (μ ξ): the J-integral fracture energy, middle box (the
+  paper's 𝒥/v; exact only for a steady crack);
+- ``Gamma_diss`` = Γ0 + χ⁻¹ v ∫(∂_xφ)² dV (μ ξ,
+  ``diagnostics.jintegral.gamma_from_dissipation``) over the window
+  x ≥ x_tip − ``diss_window`` (default 0.3H, half the largest box) of the right
+  tip: its dissipation zone. ∂_xφ vanishes on a straight wake, but the end of the
+  seed leaves a frozen step in φ (the seed's profile is not the running crack's)
+  worth ≈ 0.1–0.2 in ∫(∂_xφ)² — as much as the tip's own 0.2–0.45 — so the
+  column is NaN until the window has left the seed end (x_centre + a + 2·crack_width).
+
+Γ_J and Γ_diss are NaN while v is not finite or v ≤ ``min_speed`` (0.02 c_s).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..diagnostics.jintegral import gamma_from_dissipation, j_integral
+from ..diagnostics.tip import locate_tip
+from ..kernels.common import Boundaries, Grid, State
+from ..kernels.pointwise import energy_on
+from ..kernels.reference import corner_mean, element_F
+from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters, delta_y_from_load, uniaxial_energy_density
+from .relax import RelaxationReport, relax
+from .strip import DampingBands, crack_profile, nodes_for
+
+#: default J-contour box sides as fractions of H
+BOX_FRACTIONS = (0.3, 0.45, 0.6)
+#: Γ columns are NaN at or below this tip speed (c_s)
+MIN_SPEED = 0.02
+#: a J box must stay this far (ξ) from the left tip
+LEFT_TIP_CLEARANCE = 2.0
+
+
+def _coverage(centres: np.ndarray, h: float, lo: float, hi: float) -> np.ndarray:
+    """Fraction of each cell [c − h/2, c + h/2] inside [lo, hi]."""
+    return np.clip(np.minimum(centres + 0.5 * h, hi) - np.maximum(centres - 0.5 * h, lo), 0.0, h) / h
+
+
+def box_energy(arrays, params: ModelParameters, spacing: float, centre, box: float,
+               x0: float = 0.0, y0: float = 0.0) -> float:
+    """∫(U + T) dA (μ ξ²) over the square of side ``box`` centred on ``centre`` = (x, y).
+
+    Densities at element centres as in ``diagnostics.jintegral.j_integral`` (U = g_e e(F) elastic,
+    T = corner mean of ½ f|v|²); each element weighted by the fraction of its cell inside the square.
+    ``arrays``: a ``State`` or a mapping with node arrays phi, ux, uy, vx, vy; x0, y0: coordinates of node (0, 0).
+    """
+    h = float(spacing)
+    get = (lambda k: arrays[k]) if isinstance(arrays, dict) else (lambda k: getattr(arrays, k))
+    phi, ux, uy, vx, vy = (np.asarray(get(k), dtype=np.float64) for k in ("phi", "ux", "uy", "vx", "vy"))
+    g, dg, _, _ = DEGRADATIONS[params.degradation].fn.py_func(phi)
+    f, _ = KINETICS[params.kinetic].fn.py_func(g, dg, params.g_delta)
+    U = corner_mean(g) * energy_on(ENERGIES[params.energy], element_F(ux, uy, h), params.j_min)
+    T = corner_mean(0.5 * f * (vx * vx + vy * vy))
+    ny, nx = U.shape
+    xc, yc = float(centre[0]), float(centre[1])
+    wx = _coverage(x0 + h * (np.arange(nx) + 0.5), h, xc - 0.5 * box, xc + 0.5 * box)
+    wy = _coverage(y0 + h * (np.arange(ny) + 0.5), h, yc - 0.5 * box, yc + 0.5 * box)
+    return float(h * h * (wy @ (U + T) @ wx))
+
+
+class CenteredSetup:
+    """Geometry, loading, initial state and run-time rules of the centred seed crack."""
+
+    name = "centered"
+    extra_columns = ["x_tip_left", "J_b1", "J_b2", "J_b3", "Jc_b1", "Jc_b2", "Jc_b3", "E_b1", "E_b2", "E_b3",
+                     "Gamma_J", "Gamma_diss"]
+
+    def __init__(self, params: ModelParameters, height: float, width: float, spacing: float = 0.2, *,
+                 w_over_gamma0: float | None = 2.0, delta_y: float | None = None,
+                 crack_length: float | None = None, crack_width: float = 1.0,
+                 damping: DampingBands | None = None, noise: float = 1e-6, seed: int = 0,
+                 relax_tol: float = 1e-8, relax_max_iter: int = 50,
+                 boxes: tuple[float, ...] | None = None, end_margin: float | None = None,
+                 min_speed: float = MIN_SPEED):
+        self.params = params
+        self.grid = Grid(nodes_for(width, spacing, odd=True), nodes_for(height, spacing, odd=True), spacing)
+        self.height = self.grid.height
+        if delta_y is None:
+            delta_y = delta_y_from_load(params, self.height, w_over_gamma0)
+        self.delta_y = float(delta_y)
+        self.strain = 2.0 * self.delta_y / self.height
+        self.W = self.height * uniaxial_energy_density(params.energy, self.strain, params.j_min)
+        self.x_centre = 0.5 * self.grid.width
+        self.centre_col = (self.grid.nx - 1) // 2
+        self.crack_length = 0.1 * self.grid.width if crack_length is None else float(crack_length)
+        if not 0.0 < self.crack_length < self.x_centre:
+            raise ValueError(f"centered setup: crack_length (seed half-length) must be in (0, W/2 = "
+                             f"{self.x_centre:g}), got {self.crack_length:g}")
+        self.crack_width = float(crack_width)
+        self.treadmill = False
+        d = damping or DampingBands()
+        self.edge_width = float(max(d.left_width, d.right_width))
+        # symmetric edge bands, nothing behind the tip (the J contours must see undamped fields)
+        self.damping_bands = DampingBands(d.eta, self.edge_width, self.edge_width, 0.0, 0.0)
+        self.noise, self.seed = float(noise), int(seed)
+        self.relax_tol, self.relax_max_iter = float(relax_tol), int(relax_max_iter)
+        self.boundaries = Boundaries(left="mirror", right="mirror")
+        self.relax_boundaries = Boundaries(left="mirror", right="mirror")
+        self.y = (np.arange(self.grid.ny) - (self.grid.ny - 1) // 2) * spacing
+        self.y0 = float(self.y[0])
+        bmax = self.height - 4.0 * spacing
+        fr = BOX_FRACTIONS if boxes is None else None
+        b = [f * self.height for f in fr] if fr is not None else [float(x) for x in boxes]
+        if len(b) != 3 or not all(x > 4 * spacing for x in b):
+            raise ValueError(f"centered setup: need three J boxes of side > 4Δ, got {b}")
+        self.boxes = tuple(float(min(x, bmax)) for x in b)
+        self.end_margin = self.edge_width + 2.0 if end_margin is None else float(end_margin)
+        self.diss_window = 0.5 * max(self.boxes)
+        self.seed_end = self.x_centre + self.crack_length + 2.0 * self.crack_width
+        self.min_speed = float(min_speed)
+
+    # -- coordinates -------------------------------------------------------
+    def x_of(self, x0: float = 0.0) -> np.ndarray:
+        return x0 + np.arange(self.grid.nx) * self.grid.spacing
+
+    @property
+    def w_over_gamma0(self) -> float:
+        return self.W / self.params.Gamma0
+
+    # -- initial state -------------------------------------------------------
+    def initial_phi(self) -> np.ndarray:
+        """φ of the seed: the strip's tanh profile of the distance to the segment |x − x_c| ≤ a, y = 0."""
+        x = ((np.arange(self.grid.nx) - self.centre_col) * self.grid.spacing)[None, :]  # exactly mirror-symmetric
+        y = self.y[:, None]
+        dx = np.maximum(np.abs(x) - self.crack_length, 0.0)
+        return crack_profile(np.sqrt(dx * dx + y * y), self.crack_width)
+
+    def far_field(self) -> dict[str, np.ndarray]:
+        """The intact, uniformly strained column at rest (u_x = 0, u_y = 2δ_y y/H)."""
+        ny = self.grid.ny
+        return {"phi": np.ones(ny), "ux": np.zeros(ny), "uy": self.strain * self.y,
+                "vx": np.zeros(ny), "vy": np.zeros(ny), "ax": np.zeros(ny), "ay": np.zeros(ny)}
+
+    def params_stress_scale(self) -> float:
+        """|P_yy| of the far-field uniaxial state (μ)."""
+        from ..model import ENERGIES
+
+        return ENERGIES[self.params.energy].stress.py_func(1.0, 0.0, 0.0, 1.0 + self.strain, self.params.j_min)[3]
+
+    def initial_state(self, dtype=np.float64, log=None) -> tuple[State, RelaxationReport]:
+        """Relaxed initial state (float64 Newton solve with mirror columns, then cast) plus the noise."""
+        g = self.grid
+        phi = self.initial_phi()
+        ux = np.zeros(g.shape)
+        uy = np.repeat((self.strain * self.y)[:, None], g.nx, axis=1)
+        report = relax(self.params, g, phi, ux, uy, self.relax_boundaries, tol=self.relax_tol,
+                       max_iter=self.relax_max_iter, stress_scale=float(abs(self.params_stress_scale())), log=log)
+        if self.noise > 0:
+            rng = np.random.default_rng(self.seed)
+            ux[1:-1, 1:-1] += self.noise * rng.standard_normal((g.ny - 2, g.nx - 2))
+            uy[1:-1, 1:-1] += self.noise * rng.standard_normal((g.ny - 2, g.nx - 2))
+            for a in (ux, uy):  # keep the mirror columns exact
+                a[1:-1, 0] = a[1:-1, 1]
+                a[1:-1, -1] = a[1:-1, -2]
+        s = State.zeros(g, dtype)
+        s.phi[...] = phi
+        s.ux[...] = ux
+        s.uy[...] = uy
+        s.extra["x0"] = 0.0
+        return s, report
+
+    # -- run-time rules ------------------------------------------------------
+    def damping_profile(self, x0: float, x_tip: float | None) -> np.ndarray:
+        """η(x): the two edge bands only (``x_tip`` is ignored)."""
+        return self.damping_bands.profile(self.x_of(x0), None)
+
+    def treadmill_shift(self, state: State, x_tip: float) -> int:
+        return 0
+
+    def crack_at_end(self, state: State, x_tip: float, margin: float | None = None) -> bool:
+        """True when the right tip is within ``margin`` (default ``end_margin``) ξ of the right edge."""
+        m = self.end_margin if margin is None else float(margin)
+        x0 = state.extra.get("x0", 0.0)
+        return bool(np.isfinite(x_tip) and x_tip > x0 + self.grid.width - m)
+
+    # -- measurements --------------------------------------------------------
+    def left_tip(self, phi: np.ndarray, x0: float = 0.0) -> float:
+        """x of the left tip: the most advanced φ = ½ point in −x."""
+        t = locate_tip(np.asarray(phi)[:, ::-1], self.grid.spacing, 0.0, self.y0)
+        return float(x0 + self.grid.width - t.x) if t.found else float("nan")
+
+    def box_fits(self, x_tip: float, b: float, x_left: float, x0: float = 0.0) -> bool:
+        """The box of side b around the right tip lies in the undamped interior, clear of the left tip."""
+        if not (np.isfinite(x_tip) and np.isfinite(x_left)):
+            return False
+        lo, hi = x_tip - 0.5 * b, x_tip + 0.5 * b
+        return bool(lo >= x0 + self.edge_width and hi <= x0 + self.grid.width - self.edge_width - self.grid.spacing
+                    and lo >= x_left + LEFT_TIP_CLEARANCE)
+
+    def _crop(self, state: State, x_lo: float, x_hi: float, x0: float):
+        """Node arrays of the columns covering [x_lo, x_hi] (plus two), and the x of the first column."""
+        h = self.grid.spacing
+        i0 = max(0, int(np.floor((x_lo - x0) / h)) - 2)
+        i1 = min(self.grid.nx, int(np.ceil((x_hi - x0) / h)) + 3)
+        arrs = {k: np.asarray(getattr(state, k)[:, i0:i1], dtype=np.float64) for k in ("phi", "ux", "uy", "vx", "vy")}
+        return arrs, x0 + i0 * h
+
+    def observe(self, state: State, row: dict) -> dict:
+        """The extra columns for this tick (see the module docstring)."""
+        nan = float("nan")
+        out = {c: nan for c in self.extra_columns}
+        x0 = float(state.extra.get("x0", 0.0))
+        x_left = self.left_tip(state.phi, x0)
+        out["x_tip_left"] = x_left
+        x_tip, y_tip, v = float(row["x_tip"]), float(row["y_tip"]), float(row["v"])
+        if not (np.isfinite(x_tip) and np.isfinite(v)):
+            return out
+        for k, b in enumerate(self.boxes, start=1):
+            if not self.box_fits(x_tip, b, x_left, x0):
+                continue
+            arrs, xc0 = self._crop(state, x_tip - 0.5 * b, x_tip + 0.5 * b, x0)
+            try:  # 𝒥 is affine in the speed: 𝒥(v) = Q + v C with Q = 𝒥(0), C = 𝒥(1) − 𝒥(0)
+                Q = j_integral(arrs, self.params, self.grid.spacing, (x_tip, y_tip), b, 0.0, xc0, self.y0)
+                C = j_integral(arrs, self.params, self.grid.spacing, (x_tip, y_tip), b, 1.0, xc0, self.y0) - Q
+            except ValueError:  # the snapped box leaves the crop or grid: not measurable
+                continue
+            out[f"J_b{k}"] = Q + v * C
+            out[f"Jc_b{k}"] = C
+            out[f"E_b{k}"] = box_energy(arrs, self.params, self.grid.spacing, (x_tip, y_tip), b, xc0, self.y0)
+        if v > self.min_speed:
+            out["Gamma_J"] = out["J_b2"] / v if np.isfinite(out["J_b2"]) else nan
+            x_lo = x_tip - self.diss_window
+            if x_lo >= x0 + self.seed_end:
+                out["Gamma_diss"] = gamma_from_dissipation(state.phi, self.params, self.grid.spacing, v,
+                                                           region=(x_lo, np.inf, -np.inf, np.inf), x0=x0, y0=self.y0)
+        return out
+
+    def describe(self) -> dict:
+        return {"kind": "centered", "nx": self.grid.nx, "ny": self.grid.ny, "spacing": self.grid.spacing,
+                "height": self.height, "width": self.grid.width, "delta_y": self.delta_y, "strain": self.strain,
+                "W_over_Gamma0": self.w_over_gamma0, "crack_length": self.crack_length,
+                "x_centre": self.x_centre, "treadmill": False, "boxes": list(self.boxes),
+                "edge_damping_width": self.edge_width, "end_margin": self.end_margin,
+                "min_speed": self.min_speed, "diss_window": self.diss_window, "seed_end": self.seed_end,
+                "extra_columns": list(self.extra_columns)}
