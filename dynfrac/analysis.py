@@ -52,16 +52,18 @@ Contents of ``"analysis"``:
   * Γ_Jc,k = (𝒥_k − dE_bk/dt)/v for the three boxes — the J-integral with the non-steady term of the
     moving box removed (the flux into a box moving with the tip is vΓ + dE_box/dt), with the centred
     speed v_c (least-squares slope of x_tip(t) over 1 ξ/c_s) instead of the run's trailing one;
-  * Γ_diss = Γ0 + χ⁻¹ v_c ∫(∂_xφ)² dV (column ``Gamma_diss`` rescaled to v_c): the paper's steady-state
-    dissipation formula, which takes the wake's phase-field energy per unit length to be exactly Γ0;
+  * Γ_diss = Γ0 + χ⁻¹ v_c ∫(∂_xφ)² dV over |x − x_tip| ≤ 0.3H (column ``Gamma_diss`` rescaled to v_c): the
+    paper's steady-state dissipation formula, which takes the wake's phase-field energy per unit length to
+    be exactly Γ0;
   * Γ_E: the phase-field energy created plus the energy dissipated, per unit growth of both tips (global).
 
   ``bins``: per speed bin of width 0.05 c_s the mean (std, count) of each Γ/Γ0; ``b_independence``: mean
   J_b1/J_b2, J_b3/J_b2 (raw) and Γ_Jc,1/Γ_Jc,2, Γ_Jc,3/Γ_Jc,2 (corrected) and the largest corrected
   spread; ``low_speed``: means for 0.02 < v ≤ 0.3 (``LOW_SPEED``) and the v → 0 intercept of a linear fit
   of Γ_Jc,2/Γ0 for v ≤ 0.5 (``INTERCEPT_SPEED``; null unless the fitted speeds span ≥ 0.15 c_s); ``agreement``: mean Γ_J/Γ_diss, Γ_Jc/Γ_diss,
-  Γ_Jc/Γ_E, Γ_diss/Γ_E for v ≥ 0.3 (``AGREEMENT_SPEED``). Strip runs get only ``Gamma_diss_snapshot``:
-  Γ0 + χ⁻¹ v ∫(∂_xφ)² dV of the snapshot (whole grid; the centred crack: its right half).
+  Γ_Jc/Γ_E, Γ_diss/Γ_E for v ≥ 0.3 (``AGREEMENT_SPEED``). Both setups get ``Gamma_diss_snapshot``:
+  Γ0 + χ⁻¹ v ∫(∂_xφ)² dV of the snapshot over |x − x_tip| ≤ 0.3H (null while that window still holds the
+  initial crack's end, whose frozen step in φ would count).
 - ``figures``: the figure files written (names relative to figures/):
   tip_path.png (y_tip(x_tip) with λ, A, onset), eps_yy.png (ε_yy(x, 0) ahead of the snapshot's tip),
   energy.png (T, U, dissipated, their sum against t), gamma_v.png (Γ/Γ0 against v/c_s, centred runs).
@@ -88,6 +90,7 @@ SPEED_BIN = 0.05
 LOW_SPEED = (0.02, 0.3)  # c_s: the "slow crack" window
 INTERCEPT_SPEED = 0.5  # c_s: Γ_Jc(v) is fitted linearly for v ≤ this and extrapolated to v = 0 …
 MIN_FIT_SPAN = 0.15  # c_s: … when the fitted speeds span at least this much
+DISS_WINDOW = 0.3  # H: the snapshot's Γ_diss integrates |x − x_tip| ≤ 0.3H (as the centred setup's column)
 SKIP_DISTANCE = 2.0  # ξ: Γ statistics skip rows before the tip has left its seed position by this much
 AGREEMENT_SPEED = 0.3
 VELOCITY_WINDOW = 1.0  # ξ/c_s, as the run's own smoothed speed (centred here)
@@ -245,11 +248,16 @@ def snapshot_measurements(arrays: dict, x0: float, setup, params, v: float) -> d
         out["eps_yy"] = eps
     else:
         out["eps_yy"] = None
-    if np.isfinite(v) and v > 0:
-        region = (x0 + setup.x_centre, np.inf, -np.inf, np.inf) if centered else None
-        out["Gamma_diss_snapshot"] = gamma_from_dissipation(phi, params, h, v, region=region, x0=x0, y0=y0)
-    else:
-        out["Gamma_diss_snapshot"] = float("nan")
+    # Γ0 + χ⁻¹ v ∫(∂_xφ)² over the tip's window |x − x_tip| ≤ 0.3H, once that has left the seed's end (whose
+    # frozen step in φ would otherwise count; see dynfrac.setups.centered)
+    out["Gamma_diss_snapshot"] = float("nan")
+    if np.isfinite(v) and v > 0 and tip.found:
+        x_lo = tip.x - DISS_WINDOW * H
+        seed_end = (setup.seed_end if centered else
+                    getattr(setup, "crack_length", -np.inf) + 2.0 * getattr(setup, "crack_width", 0.0))
+        if x_lo >= seed_end:
+            region = (x_lo, tip.x + DISS_WINDOW * H, -np.inf, np.inf)
+            out["Gamma_diss_snapshot"] = gamma_from_dissipation(phi, params, h, v, region=region, x0=x0, y0=y0)
     return out
 
 

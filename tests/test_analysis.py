@@ -89,7 +89,10 @@ def test_analyze_strip_run(strip_run):
     for c in ("T", "U", "dissipated", "E_total"):
         assert en["last"][c] == ts[c][-1] and en["first"][c] == ts[c][0]
     assert en["last"]["dissipated"] > 0
-    assert an["gamma"]["Gamma_diss_snapshot"] > p.Gamma0  # a moving crack dissipates more than Γ0
+    # the tip (x ≈ 12.3) is still within 0.3H = 3ξ of the initial crack's end (x = 10 + 2·crack_width):
+    # the dissipation window would count the seed's frozen step, so no snapshot Γ_diss
+    assert an["tip"]["x"] - 0.3 * 10.0 < 10.0 + 2.0
+    assert an["gamma"]["Gamma_diss_snapshot"] is None
 
 
 def test_analyze_is_idempotent(strip_run):
@@ -245,7 +248,7 @@ def test_eps_yy_ahead_of_a_fast_linear_crack_dips_below_the_grip_strain(tmp_path
     spec.loader.exec_module(ev)
     out = tmp_path / "run"
     ev.run(ev.strip_doc(load=1.6, height=40.0, width=80.0, max_time=22.0, threads=1), out, log=lambda m: None)
-    setup, params, ts, vc, grid, prof, info = ev.measure(out)
+    setup, params, ts, vc, grid, prof, info, skipped = ev.measure(out)
     assert len(info) >= 1
     strain = setup.strain
     for p, i in zip(prof, info):

@@ -13,7 +13,8 @@ least-squares slope of x_tip(t)) lies within ±0.02 c_s of 0.87 c_s is measured 
 ``dynfrac.analysis.snapshot_measurements`` (ε_yy from ``diagnostics.fields.eps_yy_ahead``, element
 centres, mean of the two element rows around y = 0) and the profiles, interpolated onto a common
 x − x_tip grid, are averaged. The LEFM reference is the steady K-field (``diagnostics.lefm.steady_mode_i``)
-with G = Γ (the dissipation estimate at that speed) plus the far-field strain.
+with G = 0.9Γ0 (the modified set's Γ(0.87c_s) measured with the J-integral in validation/gamma_v.md) plus
+the far-field strain.
 
 Run into ``$DYNFRAC_VALIDATION_RUNS/eps_yy`` (default /tmp/dynfrac-validation; reused when finished with the
 same configuration). Writes validation/eps_yy.png and validation/eps_yy_results.json; discussed in
@@ -79,8 +80,13 @@ def lefm_eps_yy(d: np.ndarray, v: float, G: float, c_d: float = 2.0, dy: float =
     return (up - dn) / (2.0 * dy)
 
 
-def measure(out: Path, v_target=V_TARGET, v_tol=V_TOL):
-    """ε_yy profiles of every snapshot with |v − v_target| ≤ v_tol; their mean on a common grid."""
+def measure(out: Path, v_target=V_TARGET, v_tol=V_TOL, intact_ahead=0.99):
+    """ε_yy profiles of every snapshot with |v − v_target| ≤ v_tol; their mean on a common grid.
+
+    Snapshots with damage ahead of the tip within the profile's range (min φ < ``intact_ahead`` over
+    x_tip + 3ξ ≤ x ≤ x_tip + H/2 + 2ξ, all y; the tip's own process zone reaches ~2ξ ahead) are left out and listed in ``skipped``: the strip's original
+    right edge keeps a damaged spot on y = 0 that the tip later runs into (see eps_yy.md).
+    """
     from dynfrac.analysis import snapshot_measurements
     from dynfrac.diagnostics.gamma import tip_speed
     from dynfrac.io import RunDirectory, open_fields, read_timeseries
@@ -95,7 +101,7 @@ def measure(out: Path, v_target=V_TARGET, v_tol=V_TOL):
     ds = open_fields(rd.fields)
     steps = np.asarray(ds["step"].values)
     grid = np.arange(0.1, 0.5 * setup.height + 1e-9, 0.1)
-    prof, info = [], []
+    prof, info, skipped = [], [], []
     for k, st in enumerate(steps):
         row = np.nonzero(ts["step"] == st)[0]
         if not row.size:
@@ -105,14 +111,23 @@ def measure(out: Path, v_target=V_TARGET, v_tol=V_TOL):
             continue
         snap = ds.isel(time=k)
         arrs = {f: np.asarray(snap[f].values, dtype=np.float64) for f in ("phi", "ux", "uy", "vx", "vy")}
-        m = snapshot_measurements(arrs, float(snap["x_offset"].values), setup, params, v)
+        x0 = float(snap["x_offset"].values)
+        m = snapshot_measurements(arrs, x0, setup, params, v)
+        xs = x0 + setup.grid.spacing * np.arange(setup.grid.nx)
+        near = (xs >= m["tip"]["x"] + 3.0) & (xs <= m["tip"]["x"] + 0.5 * setup.height + 2.0)
+        phi_ahead = float(arrs["phi"][:, near].min()) if near.any() else 1.0
+        if phi_ahead < intact_ahead:
+            j, i = np.unravel_index(np.argmin(np.where(near[None, :], arrs["phi"], 2.0)), arrs["phi"].shape)
+            skipped.append({"t": float(snap["time"].values), "v": v, "phi_min_ahead": phi_ahead,
+                            "at_x_minus_tip": float(xs[i] - m["tip"]["x"]), "at_y": float(setup.y0 + j * setup.grid.spacing)})
+            continue
         e = m["eps_yy"]
         d, y = np.asarray(e["x_minus_tip"]), np.asarray(e["eps_yy"])
         prof.append(np.interp(grid, d, y, left=np.nan, right=np.nan))
         info.append({"step": int(st), "t": float(snap["time"].values), "v": v, "x_tip": m["tip"]["x"],
                      "y_tip": m["tip"]["y"], "eps_min": e["min"], "x_min": e["x_min"], "negative": e["negative"],
                      "Gamma_diss": m["Gamma_diss_snapshot"], "split": m["split"].get("split")})
-    return setup, params, ts, vc, grid, np.array(prof), info
+    return setup, params, ts, vc, grid, np.array(prof), info, skipped
 
 
 def summarise(grid, mean, strain):
@@ -143,7 +158,7 @@ def figure(grid, prof, mean, info, lefm, strain, path: Path, title: str):
             ax.plot(grid, p, lw=0.6, alpha=0.5, label=f"t = {i['t']:.0f}, v = {i['v']:.3f}" if xmax > 12 else None)
         ax.plot(grid, mean, "k-", lw=2, label="mean")
         if lefm is not None:
-            ax.plot(grid, lefm, "r--", lw=1.2, label="LEFM K-field (G = Γ) + grip strain")
+            ax.plot(grid, lefm, "r--", lw=1.2, label="LEFM K-field (G = 0.9Γ0) + grip strain")
         ax.axhline(0.0, color="gray", lw=0.6)
         ax.axhline(strain, color="b", ls=":", lw=0.8, label="grip strain 2δ_y/H")
         ax.set_xlim(0, xmax)
@@ -168,27 +183,33 @@ def main(argv=None) -> int:
     ap.add_argument("--load", type=float, default=1.6)
     ap.add_argument("--height", type=float, default=40.0)
     ap.add_argument("--max-time", type=float, default=120.0)
+    ap.add_argument("--g-over-gamma0", type=float, default=0.9,
+                    help="G/Γ0 of the LEFM reference: Γ(0.87 c_s) of the modified set, validation/gamma_v.md")
     ap.add_argument("--runs", type=Path, default=RUNS)
     a = ap.parse_args(argv)
     doc = strip_doc(a.load, a.height, 2.0 * a.height, a.max_time, a.threads)
     out = a.runs / f"eps_yy_H{a.height:g}_W{a.load:g}"
     wall = run(doc, out)
-    setup, params, ts, vc, grid, prof, info = measure(out)
+    setup, params, ts, vc, grid, prof, info, skipped = measure(out)
     from dynfrac.analysis import analyze_run, json_safe
     from dynfrac.io import atomic_write_json
 
     an = analyze_run(out)["analysis"]
     res = {"config": doc, "wall_s": wall, "run_dir": str(out), "state": an["state"],
-           "v_max": an["tip_series"]["v_max"], "snapshots": info, "v_target": V_TARGET, "v_tol": V_TOL}
-    print(f"state {an['state']}, v_max {an['tip_series']['v_max']:.3f}, snapshots near v = {V_TARGET}: {len(info)}")
+           "v_max": an["tip_series"]["v_max"], "snapshots": info, "skipped_snapshots": skipped,
+           "v_target": V_TARGET, "v_tol": V_TOL}
+    print(f"state {an['state']}, v_max {an['tip_series']['v_max']:.3f}, snapshots near v = {V_TARGET}: {len(info)}"
+          f" used, {len(skipped)} skipped (damage ahead): {skipped}")
     if len(prof):
         mean = np.nanmean(prof, axis=0)
-        G = float(np.nanmean([i["Gamma_diss"] for i in info]))
+        G = a.g_over_gamma0 * params.Gamma0
         v = float(np.mean([i["v"] for i in info]))
         lefm = lefm_eps_yy(grid, v, G, params.c_d) + setup.strain
         res["mean_profile"] = summarise(grid, mean, setup.strain)
         res["lefm_profile"] = summarise(grid, lefm, setup.strain)
-        res["v_mean"], res["Gamma_diss_mean"] = v, G
+        res["v_mean"], res["G_lefm"], res["G_lefm_over_Gamma0"] = v, G, a.g_over_gamma0
+        res["Gamma_diss_snapshot_mean"] = float(np.nanmean([np.nan if i["Gamma_diss"] is None else i["Gamma_diss"]
+                                                            for i in info]))
         res["sign_change_speed_lefm"] = 0.5 * (np.sqrt(params.c_d ** 2 + 8.0) - params.c_d)
         res["profile"] = {"x_minus_tip": grid[::2], "eps_yy_mean": mean[::2], "eps_yy_lefm": lefm[::2]}
         for i in info:

@@ -91,15 +91,25 @@ def _g_row(degr_fn, kin_fn, phi, r, g_delta, out, sg, sif, c):
 
 
 @numba.njit(**_HELP)
-def _elem_row(energy_fn, stress_fn, ux, uy, m, inv, j_min, out, se, sq, sga, sgb, sge, energy, degr):
+def _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux, uy, phi, m, inv, j_min, g_delta, c5, out, se, sq,
+              sga, sgb, sif, sge, energy, degr):
     """Element row m (nodes m, m+1) of u.
 
     out[sq:sq+4] = (Pxx ± Pxy, Pyx ± Pyy) of P⁰ (the divergence at a node is then
-    four products, see ``_div``); if ``energy``, e → out[se]; if ``degr``,
-    g_e/(2Δ) → out[sge], with g_e the corner mean of g on node rows out[sga], out[sgb].
+    four products, see ``_div``); if ``energy``, e → out[se]. If ``degr``, also
+    g and 5Δt/12f of φ = phi[m+1] → out[sgb], out[sif], and g_e/(2Δ) → out[sge],
+    with g_e the corner mean of g on node rows out[sga] (row m, given) and out[sgb].
     """
     ne = ux.shape[1] - 1
     ginv = 0.25 * inv
+    r = m + 1
+    gprev = 0.0
+    if degr:
+        g, dg, w, dw = degr_fn(np.float64(phi[r, 0]))
+        f, df = kin_fn(g, dg, g_delta)
+        out[sgb, 0] = g
+        out[sif, 0] = c5 / f
+        gprev = g
     for i in range(ne):
         a, b, c, d = np.float64(ux[m, i]), np.float64(ux[m, i + 1]), np.float64(ux[m + 1, i]), np.float64(ux[m + 1, i + 1])
         Fxx = 1.0 + ((b - a) + (d - c)) * inv
@@ -115,7 +125,12 @@ def _elem_row(energy_fn, stress_fn, ux, uy, m, inv, j_min, out, se, sq, sga, sgb
         out[sq + 2, i] = Pyx + Pyy
         out[sq + 3, i] = Pyx - Pyy
         if degr:
-            out[sge, i] = ginv * (out[sga, i] + out[sga, i + 1] + out[sgb, i] + out[sgb, i + 1])
+            g, dg, w, dw = degr_fn(np.float64(phi[r, i + 1]))
+            f, df = kin_fn(g, dg, g_delta)
+            out[sgb, i + 1] = g
+            out[sif, i + 1] = c5 / f
+            out[sge, i] = ginv * (out[sga, i] + out[sga, i + 1] + gprev + g)
+            gprev = g
 
 
 @numba.njit(**_HELP)
@@ -172,29 +187,29 @@ def _damping_row(vs, rl, rc, ru, etas, spans, sc, slx, sly):
     """η∇²v on the node row held in ring slot rc of vs (rl below, ru above) → sc[slx], sc[sly];
     ``etas`` is η/Δ² per column, evaluated on the column spans [a, b) of ``spans`` only
     (those with η ≠ 0; the rows hold zeros elsewhere)."""
-    xl, xc, xu = _VX + rl, _VX + rc, _VX + ru
-    yl, yc, yu = _VY + rl, _VY + rc, _VY + ru
     for s in range(spans.shape[0]):
-        _damping_span(vs, xl, xc, xu, yl, yc, yu, etas, spans[s, 0], spans[s, 1], sc, slx, sly)
+        a, b = spans[s, 0], spans[s, 1]
+        _damping_span(vs, _VX + rl, _VX + rc, _VX + ru, etas, a, b, sc, slx)
+        _damping_span(vs, _VY + rl, _VY + rc, _VY + ru, etas, a, b, sc, sly)
 
 
 @numba.njit(**_HELP)
-def _damping_span(vs, xl, xc, xu, yl, yc, yu, etas, a, b, sc, slx, sly):
+def _damping_span(vs, rl, rc, ru, etas, a, b, sc, sl):
+    """One component of ``_damping_row`` on columns [a, b) (one store stream: vectorises)."""
     for i in range(a, b):
-        e = etas[i]
-        vx = np.float64(vs[xc, i])
-        vy = np.float64(vs[yc, i])
-        sc[slx, i] = e * (np.float64(vs[xc, i + 1]) + np.float64(vs[xc, i - 1]) + np.float64(vs[xu, i])
-                          + np.float64(vs[xl, i]) - 4.0 * vx)
-        sc[sly, i] = e * (np.float64(vs[yc, i + 1]) + np.float64(vs[yc, i - 1]) + np.float64(vs[yu, i])
-                          + np.float64(vs[yl, i]) - 4.0 * vy)
+        v = np.float64(vs[rc, i])
+        sc[sl, i] = etas[i] * (np.float64(vs[rc, i + 1]) + np.float64(vs[rc, i - 1]) + np.float64(vs[ru, i])
+                               + np.float64(vs[rl, i]) - 4.0 * v)
 
 
 @numba.njit(**_HELP)
-def _phi_row(degr_fn, kin_fn, phi0, r, sc, el, eu, vs, rv, dst, rd, sg2, sif2, srf, left, right,
-             kappa, chidt, e_c, g_delta, ih2, idt):
-    """φ_{c+1} on node row r → dst[rd] (stored precision), and g, 1/f, rate/f of it → sc rows."""
+def _phi_row(degr_fn, kin_fn, phi0, r, sc, el, eu, vs, rv, dst, rd, sgl, sg2, sif2, srf, sge, left, right,
+             kappa, chidt, e_c, g_delta, ih2, idt, inv, ge):
+    """φ_{c+1} on node row r → dst[rd] (stored precision), and g, 1/f, rate/f of it → sc rows;
+    if ``ge``, also g_e/(2Δ) of element row r−1 → sc[sge] (node row r−1's g in sc[sgl])."""
     nx = phi0.shape[1]
+    ginv = 0.25 * inv
+    gprev = 0.0
     for i in range(1, nx - 1):
         p = np.float64(phi0[r, i])
         g0, dg0, w0, dw0 = degr_fn(p)
@@ -213,36 +228,30 @@ def _phi_row(degr_fn, kin_fn, phi0, r, sc, el, eu, vs, rv, dst, rd, sg2, sif2, s
         sc[sg2, i] = g
         sc[sif2, i] = fi
         sc[srf, i] = (f - f0) * idt * fi
+        if ge:
+            # element i−1: its upper-right node's g is this iteration's, the upper-left one the
+            # last iteration's (element 0, whose upper-left node is a boundary node, is redone below)
+            sc[sge, i - 1] = ginv * (sc[sgl, i - 1] + sc[sgl, i] + gprev + g)
+            gprev = g
     dst[rd, 0] = dst[rd, 1] if left == MIRROR else phi0[r, 0]
     dst[rd, nx - 1] = dst[rd, nx - 2] if right == MIRROR else phi0[r, nx - 1]
     for i in (0, nx - 1):
         g, dg, w, dw = degr_fn(np.float64(dst[rd, i]))
         sc[sg2, i] = g
+    if ge:
+        for i in (0, nx - 2):
+            sc[sge, i] = ginv * (sc[sgl, i] + sc[sgl, i + 1] + sc[sg2, i] + sc[sg2, i + 1])
 
 
-@numba.njit(**_HELP)
+@numba.njit(fastmath={"reassoc"}, **_HELP)
 def _dissipation(phi1, phi0, r):
-    """Σ_interior (phi1[r] − phi0[r])², summed in a fixed order."""
-    nx = phi0.shape[1]
-    a0 = 0.0
-    a1 = 0.0
-    a2 = 0.0
-    a3 = 0.0
-    nq = (nx - 2) // 4
-    for q in range(nq):
-        i = 1 + 4 * q
-        d0 = np.float64(phi1[r, i]) - np.float64(phi0[r, i])
-        d1 = np.float64(phi1[r, i + 1]) - np.float64(phi0[r, i + 1])
-        d2 = np.float64(phi1[r, i + 2]) - np.float64(phi0[r, i + 2])
-        d3 = np.float64(phi1[r, i + 3]) - np.float64(phi0[r, i + 3])
-        a0 += d0 * d0
-        a1 += d1 * d1
-        a2 += d2 * d2
-        a3 += d3 * d3
-    for i in range(1 + 4 * nq, nx - 1):
-        d0 = np.float64(phi1[r, i]) - np.float64(phi0[r, i])
-        a0 += d0 * d0
-    return (a0 + a1) + (a2 + a3)
+    """Σ_interior (phi1[r] − phi0[r])²: a vectorised sum (reassociated, but in an order that
+    depends only on the row length, so every block computes a row's sum identically)."""
+    s = 0.0
+    for i in range(1, phi0.shape[1] - 1):
+        d = np.float64(phi1[r, i]) - np.float64(phi0[r, i])
+        s += d * d
+    return s
 
 
 @numba.njit(**_HELP)
@@ -338,29 +347,28 @@ def _sweep(energy_fn, stress_fn, degr_fn, kin_fn,
             sc[_LX, i] = 0.0
             sc[_LY, i] = 0.0
         # prologue: g(φ_c) on node rows j0−2, j0−1; element row j0−2
-        if second:
-            for r in range(max(j0 - 2, 0), j0):
-                _g_row(degr_fn, kin_fn, phi0, r, g_delta, sc, _G1 + r % 2, _IF1 + r % 2, c5)
         if j0 - 2 >= 0:
             m = j0 - 2
             if second:
-                _elem_row(energy_fn, stress_fn, ux0, uy0, m, inv, j_min, sc, _E + m % 2, _Q + 4 * (m % 3),
-                          _G1 + m % 2, _G1 + (m + 1) % 2, _GE1 + m % 2, True, True)
+                _g_row(degr_fn, kin_fn, phi0, m, g_delta, sc, _G1 + m % 2, _IF1 + m % 2, c5)
+                _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux0, uy0, phi0, m, inv, j_min, g_delta, c5, sc,
+                          _E + m % 2, _Q + 4 * (m % 3), _G1 + m % 2, _G1 + (m + 1) % 2, _IF1 + (m + 1) % 2,
+                          _GE1 + m % 2, True, True)
             else:
-                _elem_row(energy_fn, stress_fn, ux0, uy0, m, inv, j_min, sc, _E + m % 2, _Q + 4 * (m % 3),
-                          0, 0, 0, True, False)
+                _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux0, uy0, phi0, m, inv, j_min, g_delta, c5, sc,
+                          _E + m % 2, _Q + 4 * (m % 3), 0, 0, 0, 0, True, False)
+        elif second:
+            _g_row(degr_fn, kin_fn, phi0, 0, g_delta, sc, _G1, _IF1, c5)
         for k in range(j0 - 1, j1 + 1):
-            # 1. g(φ_c) on node row k+1; e, P⁰ (and g_e(φ_c)) of element row k
-            if second and k + 1 <= ny - 1:
-                r = k + 1
-                _g_row(degr_fn, kin_fn, phi0, r, g_delta, sc, _G1 + r % 2, _IF1 + r % 2, c5)
+            # 1. e, P⁰ of element row k (and g(φ_c) on node row k+1, g_e(φ_c) of element row k)
             if k <= ny - 2:
                 if second:
-                    _elem_row(energy_fn, stress_fn, ux0, uy0, k, inv, j_min, sc, _E + k % 2, _Q + 4 * (k % 3),
-                              _G1 + k % 2, _G1 + (k + 1) % 2, _GE1 + k % 2, True, True)
+                    _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux0, uy0, phi0, k, inv, j_min, g_delta, c5,
+                              sc, _E + k % 2, _Q + 4 * (k % 3), _G1 + k % 2, _G1 + (k + 1) % 2, _IF1 + (k + 1) % 2,
+                              _GE1 + k % 2, True, True)
                 else:
-                    _elem_row(energy_fn, stress_fn, ux0, uy0, k, inv, j_min, sc, _E + k % 2, _Q + 4 * (k % 3),
-                              0, 0, 0, True, False)
+                    _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux0, uy0, phi0, k, inv, j_min, g_delta, c5,
+                              sc, _E + k % 2, _Q + 4 * (k % 3), 0, 0, 0, 0, True, False)
             # 2. complete v_c on node row k, then η∇²v_c on row k−1
             rv = k % 3
             if second and k >= 1 and k <= ny - 2:
@@ -371,20 +379,25 @@ def _sweep(energy_fn, stress_fn, degr_fn, kin_fn,
                 _copy_row(vy0, k, ss, _VY + rv)
             if k >= j0 + 1:
                 _damping_row(ss, (k - 2) % 3, (k - 1) % 3, rv, etas, spans, sc, _LX, _LY)
-            # 3. φ_{c+1} on node row k, with g, 1/f and rate/f of it
+            # 3. φ_{c+1} on node row k, with g, 1/f and rate/f of it; 4. g_e(φ_{c+1}) of element row k−1
             q = k % 2
+            ql = (k - 1) % 2
             if k >= 1 and k <= ny - 2:
                 own = k >= j0 and k < j1
                 dst, rd = (phi1, k) if own else (ss, _PH)
-                _phi_row(degr_fn, kin_fn, phi0, k, sc, _E + (k - 1) % 2, _E + q, ss, rv, dst, rd,
-                         _G2 + q, _IF2 + q, _RF + q, left, right, kappa, chidt, e_c, g_delta, ih2, idt)
+                if k >= j0:
+                    _phi_row(degr_fn, kin_fn, phi0, k, sc, _E + ql, _E + q, ss, rv, dst, rd, _G2 + ql, _G2 + q,
+                             _IF2 + q, _RF + q, _GE2 + ql, left, right, kappa, chidt, e_c, g_delta, ih2, idt, inv,
+                             True)
+                else:
+                    _phi_row(degr_fn, kin_fn, phi0, k, sc, _E + ql, _E + q, ss, rv, dst, rd, 0, _G2 + q,
+                             _IF2 + q, _RF + q, 0, left, right, kappa, chidt, e_c, g_delta, ih2, idt, inv, False)
                 if own:
                     red[k] = _dissipation(phi1, phi0, k)
             else:
                 _g_row(degr_fn, kin_fn, phi0, k, g_delta, sc, _G2 + q, _IF2 + q, 1.0)
-            # 4. g_e(φ_{c+1}) of element row k−1
-            if k >= j0:
-                _ge_row(sc, _G2 + (k - 1) % 2, _G2 + q, _GE2 + (k - 1) % 2, nx, inv)
+                if k >= j0:
+                    _ge_row(sc, _G2 + ql, _G2 + q, _GE2 + ql, nx, inv)
             # 5. node row k−1: first force, a_c, u_{c+1}, partial v_{c+1}
             if k >= j0 + 1:
                 j = k - 1
@@ -410,10 +423,9 @@ def _finish(energy_fn, stress_fn, degr_fn, kin_fn, phi, ux, uy, vx, vy, left, ri
         r = j0 - 1
         _g_row(degr_fn, kin_fn, phi, r, g_delta, sc, _G1 + r % 2, _IF1 + r % 2, c5)
         for r in range(j0, j1 + 1):
-            _g_row(degr_fn, kin_fn, phi, r, g_delta, sc, _G1 + r % 2, _IF1 + r % 2, c5)
             m = r - 1
-            _elem_row(energy_fn, stress_fn, ux, uy, m, inv, j_min, sc, 0, _Q + 4 * (m % 3),
-                      _G1 + m % 2, _G1 + r % 2, _GE1 + m % 2, False, True)
+            _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux, uy, phi, m, inv, j_min, g_delta, c5, sc, 0,
+                      _Q + 4 * (m % 3), _G1 + m % 2, _G1 + r % 2, _IF1 + r % 2, _GE1 + m % 2, False, True)
             if r >= j0 + 1:
                 j = r - 1
                 _complete_v(vx, vy, j, sc, _Q + 4 * ((j - 1) % 3), _Q + 4 * (j % 3), _GE1 + (j - 1) % 2,

@@ -50,9 +50,9 @@ Measurements (``extra_columns``, written to timeseries.csv each tick by
   paper's 𝒥/v; exact only for a steady crack);
 - ``Gamma_diss`` = Γ0 + χ⁻¹ v ∫(∂_xφ)² dV (μ ξ,
   ``diagnostics.jintegral.gamma_from_dissipation``) over the window
-  x ≥ x_tip − ``diss_window`` (default 0.3H, half the largest box) of the right
-  tip: its dissipation zone. ∂_xφ vanishes on a straight wake, but the end of the
-  seed leaves a frozen step in φ (the seed's profile is not the running crack's)
+  |x − x_tip| ≤ ``diss_window`` (default 0.3H, half the largest box) of the right
+  tip: its dissipation zone (damage elsewhere, e.g. near an edge, is not the
+  tip's). ∂_xφ vanishes on a straight wake, but the end of the seed leaves a frozen step in φ (the seed's profile is not the running crack's)
   worth ≈ 0.1–0.2 in ∫(∂_xφ)² — as much as the tip's own 0.2–0.45 — so the
   column is NaN until the window has left the seed end (x_centre + a + 2·crack_width).
 
@@ -269,8 +269,9 @@ class CenteredSetup:
             out["Gamma_J"] = out["J_b2"] / v if np.isfinite(out["J_b2"]) else nan
             x_lo = x_tip - self.diss_window
             if x_lo >= x0 + self.seed_end:
+                region = (x_lo, x_tip + self.diss_window, -np.inf, np.inf)
                 out["Gamma_diss"] = gamma_from_dissipation(state.phi, self.params, self.grid.spacing, v,
-                                                           region=(x_lo, np.inf, -np.inf, np.inf), x0=x0, y0=self.y0)
+                                                           region=region, x0=x0, y0=self.y0)
         return out
 
     def describe(self) -> dict:

@@ -13,6 +13,7 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -22,9 +23,16 @@ from dynfrac.io import list_checkpoints, open_fields, read_checkpoint
 HERE = Path(__file__).parent
 STRIP = HERE / "strip.toml"
 FIGURES: collections.Counter = collections.Counter()
+_LOCK = threading.Lock()
 PHYSICS_KEYS = ("status", "step", "t", "x_tip", "y_tip", "v", "v_max", "d_over_H", "x_offset", "dissipated",
                 "setup", "model", "relaxation", "config_hash")
 FINAL_STEP = 2000  # run.max_steps of strip.toml
+
+
+def count(key: str, n: int = 1) -> None:
+    """Add n to a figure (thread-safe: some tests run scenarios side by side)."""
+    with _LOCK:
+        FIGURES[key] += n
 
 
 def env(fault: str | None = None, **extra) -> dict:
@@ -94,9 +102,9 @@ def assert_same_results(ref: Path, run: Path) -> None:
         for k in PHYSICS_KEYS:
             assert json.dumps(ja[k]) == json.dumps(jb[k]), f"summary {k}"
     except AssertionError:
-        FIGURES["results lost"] += 1
+        count("results lost")
         raise
-    FIGURES["runs compared bitwise with the uninterrupted run"] += 1
+    count("runs compared bitwise with the uninterrupted run")
 
 
 def assert_prefix_of(ref: Path, run: Path) -> int:

@@ -4,7 +4,7 @@
   appended) of a real checkpoint: reading either raises CheckpointError or returns exactly the
   original data — never a silently different state.
 - End to end, on copies of the finished reference run (checkpoints at steps 1900 and 2000): the
-  newest checkpoint truncated / one byte flipped, or both checkpoints damaged →
+  newest checkpoint with one bit flipped, or both checkpoints damaged (truncated, flipped) →
   ``dynfrac run --resume`` names each damaged file on one stderr line, quarantines it as
   ``*.corrupt``, resumes from the previous good one (or from the beginning) and ends bit for bit
   equal to the uninterrupted run.
@@ -14,7 +14,7 @@ import random
 import shutil
 
 import pytest
-from faultkit import FIGURES, assert_no_traceback, assert_same_results, dynfrac, error_lines, finish, start
+from faultkit import assert_no_traceback, assert_same_results, count, dynfrac, error_lines, finish, start
 
 from dynfrac.io import CheckpointError, list_checkpoints, load_latest_checkpoint, read_checkpoint
 
@@ -66,9 +66,9 @@ def test_random_corruptions_are_detected_or_harmless(reference_run, tmp_path):
     # every byte of the file but a few zip header fields matters; trailing garbage is ignored by zip
     assert sum(v for k, v in harmless.items() if k != "append") <= 3, harmless
     assert kinds.get("truncate", 0) > 40 and kinds.get("flip", 0) > 40, kinds
-    FIGURES["corrupted checkpoints detected"] += detected
-    FIGURES["corrupted checkpoints detected: in-process random corruptions"] += detected
-    FIGURES["corruptions that changed nothing (read back bit-exact)"] += sum(harmless.values())
+    count("corrupted checkpoints detected", detected)
+    count("corrupted checkpoints detected: in-process random corruptions", detected)
+    count("corruptions that changed nothing (read back bit-exact)", sum(harmless.values()))
 
 
 def test_load_latest_skips_and_quarantines_a_damaged_newest(reference_run, tmp_path):
@@ -79,7 +79,7 @@ def test_load_latest_skips_and_quarantines_a_damaged_newest(reference_run, tmp_p
         loaded = load_latest_checkpoint(ck)
     assert loaded.state.step == 1900 and newest.with_name(newest.name + ".corrupt").exists()
     assert any("ckpt_000000002000.npz: skipped unusable checkpoint" in m for m in loaded.report)
-    FIGURES["corrupted checkpoints detected"] += 1
+    count("corrupted checkpoints detected", 1)
 
 
 def _damage(path, how):
@@ -92,8 +92,8 @@ def _damage(path, how):
 
 
 def test_resume_skips_damaged_checkpoints_and_ends_bitwise_identical(reference_run, tmp_path):
-    cases = {"newest truncated": ["truncate"], "newest bit flipped": ["flip"],
-             "both damaged": ["truncate", "flip"]}
+    # (truncation alone is the same path as a flipped bit; both kinds are in the in-process test)
+    cases = {"newest bit flipped": ["flip"], "both damaged": ["truncate", "flip"]}
     runs, procs = {}, []
     for name, hows in cases.items():
         run = shutil.copytree(reference_run, tmp_path / name.replace(" ", "_"))
@@ -115,8 +115,8 @@ def test_resume_skips_damaged_checkpoints_and_ends_bitwise_identical(reference_r
             assert "no usable checkpoint: starting from the beginning" in err, err
         assert len(list((run / "checkpoints").glob("*.corrupt"))) == len(hows)
         assert_same_results(reference_run, run)
-        FIGURES["corrupted checkpoints detected"] += len(hows)
-        FIGURES["corrupted checkpoints detected: end to end (resume)"] += len(hows)
+        count("corrupted checkpoints detected", len(hows))
+        count("corrupted checkpoints detected: end to end (resume)", len(hows))
 
 
 def test_resume_with_a_changed_configuration_is_refused_unless_forced(reference_run, tmp_path):
@@ -145,4 +145,4 @@ def test_resume_with_a_changed_configuration_is_refused_unless_forced(reference_
     assert r.returncode == 0, r.stderr
     assert "configuration differs (model.beta); resuming anyway (force)" in r.stderr
     assert list_checkpoints(run / "checkpoints")[-1][0] == 2100
-    FIGURES["changed configurations refused"] += 2
+    count("changed configurations refused", 2)

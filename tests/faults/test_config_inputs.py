@@ -27,7 +27,7 @@ from unittest import mock
 
 import pytest
 import tomli_w
-from faultkit import FIGURES, STRIP, dynfrac, env, finish, start
+from faultkit import STRIP, count, dynfrac, env, finish, start
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -67,7 +67,7 @@ def run_cli(content: bytes | None, overrides=()) -> tuple[int, str, object, Path
     with mock.patch.object(cli, "_execute", execute), contextlib.redirect_stderr(err):
         rc = cli.main(argv)
     cfg_file.unlink()
-    FIGURES["bad inputs tried"] += 1
+    count("bad inputs tried", 1)
     return rc, err.getvalue(), (seen[0] if seen else None), out, cfg_file
 
 
@@ -77,7 +77,7 @@ def check(rc, err, cfg, out, cfg_file, names: set[str]) -> None:
     assert "Traceback" not in err
     if rc == 0:
         assert isinstance(cfg, Config) and err == ""
-        FIGURES["bad inputs tried: of them valid"] += 1
+        count("bad inputs tried: of them valid", 1)
         return
     assert rc == 2 and cfg is None, (rc, err)
     lines = err.splitlines()
@@ -234,8 +234,8 @@ def test_real_cli_bad_inputs(tmp_path):
     r = dynfrac("run", tmp_path, "--out", tmp_path / "outdir")  # a directory as the configuration
     assert r.returncode == 2 and len(r.stderr.splitlines()) == 1 and str(tmp_path) in r.stderr
     assert not (tmp_path / "outdir").exists()
-    FIGURES["bad inputs tried"] += len(CLI_CASES) + 1
-    FIGURES["bad inputs tried: real subprocesses"] += len(CLI_CASES) + 1
+    count("bad inputs tried", len(CLI_CASES) + 1)
+    count("bad inputs tried: real subprocesses", len(CLI_CASES) + 1)
 
 
 # --------------------------------------------------------------------------- valid but extreme: really run
@@ -252,8 +252,8 @@ def test_valid_extreme_configurations_run_without_a_traceback(tmp_path):
     procs = [_extreme_run(tmp_path, o, f"run{n}") for n, (o, _) in enumerate(EXTREME_RUNS)]
     for (override, status), (rc, err) in zip(EXTREME_RUNS, finish(procs)):
         assert rc == status and "Traceback" not in err, (override, err)
-    FIGURES["bad inputs tried"] += len(EXTREME_RUNS)
-    FIGURES["bad inputs tried: real runs of extreme valid values"] += len(EXTREME_RUNS)
+    count("bad inputs tried", len(EXTREME_RUNS))
+    count("bad inputs tried: real runs of extreme valid values", len(EXTREME_RUNS))
 
 
 @pytest.mark.xfail(strict=True, reason="dynfrac/setups/relax.py divides by stress_scale = 0 when the load is "

@@ -13,8 +13,7 @@ import os
 import subprocess
 
 import pytest
-from faultkit import (FIGURES, STRIP, assert_no_traceback, assert_prefix_of, assert_same_results, dynfrac,
-                      error_lines)
+from faultkit import STRIP, assert_no_traceback, assert_prefix_of, assert_same_results, count, dynfrac, error_lines
 
 
 def check_full_disk_stop(r, run, reference_run, names: str | None = None) -> int:
@@ -62,8 +61,8 @@ def test_full_tmpfs_then_resume_after_freeing_space(reference_run, small_disk):
     assert r.returncode == 0, r.stderr
     assert_no_traceback(r.stderr)
     assert_same_results(reference_run, run)
-    FIGURES["full disks survived"] += 1
-    FIGURES["full disks survived: real (tmpfs)"] += 1
+    count("full disks survived", 1)
+    count("full disks survived: real (tmpfs)", 1)
 
 
 SIMULATED = [  # (fault, the file named in the error line); each resumes the run left by the previous
@@ -85,5 +84,5 @@ def test_simulated_full_disk_in_every_writer_then_resume(reference_run, tmp_path
     assert r.returncode == 0, r.stderr
     assert_no_traceback(r.stderr)
     assert_same_results(reference_run, run)
-    FIGURES["full disks survived"] += len(SIMULATED)
-    FIGURES["full disks survived: simulated (ENOSPC in each writer)"] += len(SIMULATED)
+    count("full disks survived", len(SIMULATED))
+    count("full disks survived: simulated (ENOSPC in each writer)", len(SIMULATED))

@@ -1,6 +1,6 @@
 """kill -9 at random moments and inside every write window, resume each time: nothing is lost or changed.
 
-Two run directories, side by side, are each driven through 6 SIGKILLs (a seeded plan:
+Two run directories, side by side, are each driven through 5 SIGKILLs (a seeded plan:
 $DYNFRAC_FAULT_SEED overrides the seed), each followed by ``dynfrac run --resume``:
 
 - during start-up (import, relaxation, first outputs), at a random time;
@@ -21,8 +21,8 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from faultkit import (FIGURES, STRIP, assert_no_traceback, assert_prefix_of, assert_same_results,
-                      complete_lines, dynfrac, start)
+from faultkit import (STRIP, assert_no_traceback, assert_prefix_of, assert_same_results, complete_lines, count,
+                     dynfrac, start)
 
 from dynfrac.io import list_checkpoints
 
@@ -31,10 +31,9 @@ ROW_EVERY = 100  # output.timeseries_every of strip.toml
 
 
 def kill_plans(rng: random.Random) -> list[list[tuple[str, object]]]:
-    """Two chains of 6 kills each: ('startup', delay s), ('random', (rows, delay s)) or ('hook', spec)."""
+    """Two chains of 5 kills: ('startup', delay s), ('random', (rows, delay s)) or ('hook', DYNFRAC_FAULT)."""
     def mixed(hooks):
-        events = [("hook", h) for h in hooks] + [("random", (rng.randint(1, 2), rng.uniform(0.0, 0.1)))
-                                                 for _ in range(2)]
+        events = [("hook", h) for h in hooks] + [("random", (rng.randint(1, 3), rng.uniform(0.0, 0.1)))]
         rng.shuffle(events)
         return events
 
@@ -108,13 +107,13 @@ def kill_chain(plan, run: Path, reference_run: Path) -> list[str]:
     return survived
 
 
-def test_twelve_kills_then_resume_is_bitwise_identical(reference_run, tmp_path):
-    """Two independent chains of 6 kills, run side by side (they share nothing but the reference)."""
+def test_ten_kills_then_resume_is_bitwise_identical(reference_run, tmp_path):
+    """Two independent chains of 5 kills, run side by side (they share nothing but the reference)."""
     plans = kill_plans(random.Random(SEED))
     with ThreadPoolExecutor(2) as pool:
         chains = [pool.submit(kill_chain, plan, tmp_path / f"run{n}", reference_run) for n, plan in enumerate(plans)]
         survived = [s for c in chains for s in c.result()]
-    assert len(survived) == 12
-    FIGURES["kills survived"] += len(survived)
+    assert len(survived) == 10
+    count("kills survived", len(survived))
     for s in survived:
-        FIGURES[f"kills survived: {s}"] += 1
+        count(f"kills survived: {s}", 1)

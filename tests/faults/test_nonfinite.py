@@ -11,10 +11,10 @@ same step (it never continues past a non-finite state); a changed one needs ``--
   fault ends bit for bit equal to it — the good checkpoint was kept and not polluted.
 """
 import re
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from faultkit import (FIGURES, STRIP, assert_no_traceback, assert_prefix_of, assert_same_results, dynfrac,
-                      error_lines)
+from faultkit import STRIP, assert_no_traceback, assert_prefix_of, assert_same_results, count, dynfrac, error_lines
 
 from dynfrac.io import list_checkpoints, read_checkpoint
 
@@ -42,7 +42,8 @@ def check_stop(r, run, step):
     return field, j, i
 
 
-def test_real_blow_up_stops_and_resume_stops_again(tmp_path):
+def real_blow_up_stops_and_resume_stops_again(tmp_path):
+    tmp_path.mkdir()
     run = tmp_path / "run"
     blow = ("--set", "model.kinetic=one", "--set", "loading.w_over_gamma0=200.0")
     r = dynfrac("run", STRIP, "--out", run, *blow)
@@ -54,10 +55,11 @@ def test_real_blow_up_stops_and_resume_stops_again(tmp_path):
     r = dynfrac("run", "--resume", run)  # unchanged configuration: the same stop, nothing overwritten
     check_stop(r, run, 100)
     assert [c[0] for c in list_checkpoints(run / "checkpoints")] == [0] and ck[1].read_bytes() == good
-    FIGURES["non-finite stops"] += 2
+    count("non-finite stops", 2)
 
 
-def test_injected_nan_mid_run_keeps_the_good_checkpoint(reference_run, tmp_path):
+def injected_nan_mid_run_keeps_the_good_checkpoint(reference_run, tmp_path):
+    tmp_path.mkdir()
     run = tmp_path / "run"
     r = dynfrac("run", STRIP, "--out", run, fault="nan-at-step:1250")
     field, j, i = check_stop(r, run, 1300)
@@ -69,4 +71,13 @@ def test_injected_nan_mid_run_keeps_the_good_checkpoint(reference_run, tmp_path)
     assert r.returncode == 0, r.stderr
     assert_no_traceback(r.stderr)
     assert_same_results(reference_run, run)
-    FIGURES["non-finite stops"] += 1
+    count("non-finite stops", 1)
+
+
+def test_nonfinite_stops_real_and_injected(reference_run, tmp_path):
+    """Both scenarios side by side (independent run directories)."""
+    with ThreadPoolExecutor(2) as pool:
+        jobs = [pool.submit(real_blow_up_stops_and_resume_stops_again, tmp_path / "blow"),
+                pool.submit(injected_nan_mid_run_keeps_the_good_checkpoint, reference_run, tmp_path / "nan")]
+        for j in jobs:
+            j.result()

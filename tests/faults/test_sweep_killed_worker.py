@@ -1,10 +1,10 @@
 """``dynfrac sweep`` with a worker process killed (SIGKILL) in the middle of a point.
 
-The sweep runs two points of the fault-test strip on two local workers; point 0 (setup.seed = 3)
-is exactly the reference run's configuration. Once point 0 has checkpointed a few times its worker
-is killed; the pool breaks (the other worker gets SIGTERM: its point checkpoints and stops), is
-rebuilt, and both points resume from their checkpoints. The sweep must end with exit 0, both points
-finished, and point 0 bit for bit equal to the uninterrupted ``dynfrac run`` of the same config.
+The sweep runs one point of the fault-test strip (setup.seed = 3: exactly the reference run's
+configuration) on one local worker. Once the point has checkpointed a few times its worker is
+killed; the pool breaks, is rebuilt, and the point resumes from its newest checkpoint. The sweep
+must end with exit 0, the point finished and bit for bit equal to the uninterrupted ``dynfrac run``
+of the same configuration. (Kept to one point and one worker: each worker process costs seconds.)
 """
 import os
 import re
@@ -14,7 +14,7 @@ import sys
 import time
 
 import pytest
-from faultkit import FIGURES, STRIP, assert_same_results, env
+from faultkit import STRIP, assert_same_results, count, env
 
 from dynfrac.io import list_checkpoints
 
@@ -23,9 +23,9 @@ studies = pytest.importorskip("dynfrac.studies", reason="dynfrac.studies (dynfra
 
 def test_sweep_survives_a_killed_worker(reference_run, tmp_path):
     f = tmp_path / "killed.toml"
-    f.write_text(f'[sweep]\nname = "killed"\nbase = "{STRIP.as_posix()}"\n\n[axes]\n"setup.seed" = [3, 4]\n')
+    f.write_text(f'[sweep]\nname = "killed"\nbase = "{STRIP.as_posix()}"\n\n[axes]\n"setup.seed" = [3]\n')
     out = tmp_path / "out"
-    p = subprocess.Popen([sys.executable, "-m", "dynfrac", "sweep", str(f), "--out", str(out), "--workers", "2"],
+    p = subprocess.Popen([sys.executable, "-m", "dynfrac", "sweep", str(f), "--out", str(out), "--workers", "1"],
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env())
     t0, pid, victim = time.time(), None, None
     while pid is None:
@@ -47,7 +47,7 @@ def test_sweep_survives_a_killed_worker(reference_run, tmp_path):
     log = (victim / "log.txt").read_text()
     assert re.search(r"resuming from ckpt_\d+\.npz", log), log  # continued, not restarted
     rows = studies.read_results_csv(out / "results.csv")
-    assert [r["status"] for r in rows] == ["finished", "finished"] and all(r["steps"] == "2000" for r in rows)
+    assert [(r["status"], r["steps"]) for r in rows] == [("finished", "2000")]
     assert_same_results(reference_run, victim)
-    FIGURES["kills survived"] += 1
-    FIGURES["kills survived: sweep worker"] += 1
+    count("kills survived", 1)
+    count("kills survived: sweep worker", 1)

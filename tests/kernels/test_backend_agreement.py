@@ -80,15 +80,15 @@ def test_cpu_matches_reference_float64(energy, degradation, kinetic, bcs):
     assert (ref.phi < s0.phi - 1e-3).any()
     assert ref.dissipated > 0.0
     d = _rel_diffs(cpu, ref)
-    # measured: ≤ 1.2e-13 (g_delta), ≤ 3e-15 (one) over all fields; the dissipation ≤ 3e-16
+    # measured: ≤ 1.1e-13 (g_delta, g), ≤ 2.1e-15 (one) over all fields; the dissipation ≤ 9e-16
     assert max(d.values()) <= TOL64, d
     assert cpu.dissipated == pytest.approx(ref.dissipated, rel=TOL64)
 
 
 # float32: both backends store in float32 (arithmetic in float64 in the reference, mixed in the
 # fused kernels); both are compared to the float64 reference after NSTEPS steps.
-# Measured max|Δ|/max|x| per field (both backends, both energies, 2 cores, numba 0.68):
-#   φ 9e-8, u 6.3e-7, v 3.1e-6, a_{n-1} 1.8e-5, dissipated 2.2e-8 (relative).
+# Measured max|Δ|/max|x| per field (both backends, both energies, numba 0.68):
+#   φ 8.9e-8, u 6.8e-7, v 2.7e-6, a_{n-1} 1.5e-5, dissipated 2.0e-8 (relative).
 # The asserted bounds are ~10× those.
 F32_BOUND = {"phi": 1e-6, "ux": 6e-6, "uy": 6e-6, "vx": 3e-5, "vy": 3e-5, "ax": 2e-4, "ay": 2e-4}
 F32_BOUND_DISSIPATED = 2e-7

@@ -211,7 +211,7 @@ def test_short_centred_run_writes_the_j_columns(short_run):
     # a running crack draws energy into its tip region through every box
     for c in ("J_b1", "J_b2", "J_b3"):
         assert np.all(ts[c][fast] > 0)
-    # the dissipation estimate waits until its window (x ≥ x_tip − 0.3H) has left the seed's end
+    # the dissipation estimate waits until its window (|x − x_tip| ≤ 0.3H) has left the seed's end
     clear = ~slow & (ts["x_tip"] - st.diss_window >= st.seed_end)
     assert clear.sum() >= 5 and (~clear).sum() >= 5
     assert np.all(np.isfinite(ts["Gamma_diss"][clear])) and np.all(np.isnan(ts["Gamma_diss"][~clear]))
@@ -240,7 +240,7 @@ def test_last_row_is_reproduced_from_the_final_checkpoint(short_run):
         assert C == pytest.approx(ts[f"Jc_b{k}"][-1], rel=1e-10, abs=1e-14)
         E = box_energy(s, st.params, H, (tip.x, tip.y), b, x0, st.y0)
         assert E == pytest.approx(ts[f"E_b{k}"][-1], rel=1e-12)
-    window = (tip.x - st.diss_window, math.inf, -math.inf, math.inf)
+    window = (tip.x - st.diss_window, tip.x + st.diss_window, -math.inf, math.inf)
     assert tip.x - st.diss_window >= st.seed_end  # the dissipation window has left the seed's end
     G = gamma_from_dissipation(s.phi, st.params, H, v, region=window, x0=x0, y0=st.y0)
     assert G == pytest.approx(ts["Gamma_diss"][-1], rel=1e-12)
