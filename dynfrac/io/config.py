@@ -183,7 +183,7 @@ class ModelSection(_Section):
         "Kinetic (mass) degradation f(φ): 'g' (f = g, c_pz = c_s), 'one' (f = 1) or "
         "'g_delta' (f = (g + g_δ)/(1 + g_δ)).",
     )
-    g_delta: float = _f(1e-3, "g_δ of the 'g_delta' kinetic degradation (mass floor g_δ/(1+g_δ)).", ge=0.0, le=1000.0)
+    g_delta: float = _f(1e-2, "g_δ of the 'g_delta' kinetic degradation (mass floor g_δ/(1+g_δ)); values below 1e-3 diverge at any dt and are refused.", ge=0.0, le=1000.0)
     e_c: float | None = _f(
         None,
         "Threshold energy density e_c/μ. Give e_c or gamma0, not both.",

@@ -50,7 +50,7 @@ from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
 from .common import MIRROR, Boundaries, Grid, State, StepConstants
 
 _OPTS = dict(parallel=True, nogil=True, error_model="numpy")
-_HELP = dict(nogil=True, error_model="numpy")
+_HELP = dict(nogil=True, error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
 
 # --- per-block scratch layout: float64 rows ----------------------------------
 # node rows of φ_c (ring of 2): g, 1/f
@@ -204,9 +204,9 @@ def _damping_span(vs, rl, rc, ru, etas, a, b, sc, sl):
 
 @numba.njit(**_HELP)
 def _phi_row(degr_fn, kin_fn, phi0, r, sc, el, eu, vs, rv, dst, rd, sgl, sg2, sif2, srf, sge, left, right,
-             kappa, chidt, e_c, g_delta, ih2, idt, inv, ge):
+             kappa, chidt, e_c, g_delta, ih2, idt, inv):
     """φ_{c+1} on node row r → dst[rd] (stored precision), and g, 1/f, rate/f of it → sc rows;
-    if ``ge``, also g_e/(2Δ) of element row r−1 → sc[sge] (node row r−1's g in sc[sgl])."""
+    also g_e/(2Δ) of element row r−1 → sc[sge] (node row r−1's g in sc[sgl])."""
     nx = phi0.shape[1]
     ginv = 0.25 * inv
     gprev = 0.0
@@ -228,19 +228,17 @@ def _phi_row(degr_fn, kin_fn, phi0, r, sc, el, eu, vs, rv, dst, rd, sgl, sg2, si
         sc[sg2, i] = g
         sc[sif2, i] = fi
         sc[srf, i] = (f - f0) * idt * fi
-        if ge:
-            # element i−1: its upper-right node's g is this iteration's, the upper-left one the
-            # last iteration's (element 0, whose upper-left node is a boundary node, is redone below)
-            sc[sge, i - 1] = ginv * (sc[sgl, i - 1] + sc[sgl, i] + gprev + g)
-            gprev = g
+        # element i−1: its upper-right node's g is this iteration's, the upper-left one the
+        # last iteration's (element 0, whose upper-left node is a boundary node, is redone below)
+        sc[sge, i - 1] = ginv * (sc[sgl, i - 1] + sc[sgl, i] + gprev + g)
+        gprev = g
     dst[rd, 0] = dst[rd, 1] if left == MIRROR else phi0[r, 0]
     dst[rd, nx - 1] = dst[rd, nx - 2] if right == MIRROR else phi0[r, nx - 1]
     for i in (0, nx - 1):
         g, dg, w, dw = degr_fn(np.float64(dst[rd, i]))
         sc[sg2, i] = g
-    if ge:
-        for i in (0, nx - 2):
-            sc[sge, i] = ginv * (sc[sgl, i] + sc[sgl, i + 1] + sc[sg2, i] + sc[sg2, i + 1])
+    for i in (0, nx - 2):
+        sc[sge, i] = ginv * (sc[sgl, i] + sc[sgl, i + 1] + sc[sg2, i] + sc[sg2, i + 1])
 
 
 @numba.njit(fastmath={"reassoc"}, **_HELP)
@@ -346,29 +344,22 @@ def _sweep(energy_fn, stress_fn, degr_fn, kin_fn,
         for i in range(nx):
             sc[_LX, i] = 0.0
             sc[_LY, i] = 0.0
-        # prologue: g(φ_c) on node rows j0−2, j0−1; element row j0−2
+        # prologue: g(φ_c) on node rows j0−2, j0−1; element row j0−2. (g(φ_c) and g_e(φ_c) are only
+        # used by the second force, i.e. when ``second``; computing them always keeps one code path.)
         if j0 - 2 >= 0:
             m = j0 - 2
-            if second:
-                _g_row(degr_fn, kin_fn, phi0, m, g_delta, sc, _G1 + m % 2, _IF1 + m % 2, c5)
-                _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux0, uy0, phi0, m, inv, j_min, g_delta, c5, sc,
-                          _E + m % 2, _Q + 4 * (m % 3), _G1 + m % 2, _G1 + (m + 1) % 2, _IF1 + (m + 1) % 2,
-                          _GE1 + m % 2, True, True)
-            else:
-                _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux0, uy0, phi0, m, inv, j_min, g_delta, c5, sc,
-                          _E + m % 2, _Q + 4 * (m % 3), 0, 0, 0, 0, True, False)
-        elif second:
+            _g_row(degr_fn, kin_fn, phi0, m, g_delta, sc, _G1 + m % 2, _IF1 + m % 2, c5)
+            _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux0, uy0, phi0, m, inv, j_min, g_delta, c5, sc,
+                      _E + m % 2, _Q + 4 * (m % 3), _G1 + m % 2, _G1 + (m + 1) % 2, _IF1 + (m + 1) % 2,
+                      _GE1 + m % 2, True, True)
+        else:
             _g_row(degr_fn, kin_fn, phi0, 0, g_delta, sc, _G1, _IF1, c5)
         for k in range(j0 - 1, j1 + 1):
-            # 1. e, P⁰ of element row k (and g(φ_c) on node row k+1, g_e(φ_c) of element row k)
+            # 1. e, P⁰ of element row k, g(φ_c) on node row k+1, g_e(φ_c) of element row k
             if k <= ny - 2:
-                if second:
-                    _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux0, uy0, phi0, k, inv, j_min, g_delta, c5,
-                              sc, _E + k % 2, _Q + 4 * (k % 3), _G1 + k % 2, _G1 + (k + 1) % 2, _IF1 + (k + 1) % 2,
-                              _GE1 + k % 2, True, True)
-                else:
-                    _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux0, uy0, phi0, k, inv, j_min, g_delta, c5,
-                              sc, _E + k % 2, _Q + 4 * (k % 3), 0, 0, 0, 0, True, False)
+                _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux0, uy0, phi0, k, inv, j_min, g_delta, c5,
+                          sc, _E + k % 2, _Q + 4 * (k % 3), _G1 + k % 2, _G1 + (k + 1) % 2, _IF1 + (k + 1) % 2,
+                          _GE1 + k % 2, True, True)
             # 2. complete v_c on node row k, then η∇²v_c on row k−1
             rv = k % 3
             if second and k >= 1 and k <= ny - 2:
@@ -385,13 +376,10 @@ def _sweep(energy_fn, stress_fn, degr_fn, kin_fn,
             if k >= 1 and k <= ny - 2:
                 own = k >= j0 and k < j1
                 dst, rd = (phi1, k) if own else (ss, _PH)
-                if k >= j0:
-                    _phi_row(degr_fn, kin_fn, phi0, k, sc, _E + ql, _E + q, ss, rv, dst, rd, _G2 + ql, _G2 + q,
-                             _IF2 + q, _RF + q, _GE2 + ql, left, right, kappa, chidt, e_c, g_delta, ih2, idt, inv,
-                             True)
-                else:
-                    _phi_row(degr_fn, kin_fn, phi0, k, sc, _E + ql, _E + q, ss, rv, dst, rd, 0, _G2 + q,
-                             _IF2 + q, _RF + q, 0, left, right, kappa, chidt, e_c, g_delta, ih2, idt, inv, False)
+                # (at k = j0 − 1 the g_e of element row j0 − 2 comes out meaningless, and unused:
+                # that ring slot is overwritten at k = j0 + 1 before the first force reads it)
+                _phi_row(degr_fn, kin_fn, phi0, k, sc, _E + ql, _E + q, ss, rv, dst, rd, _G2 + ql, _G2 + q,
+                         _IF2 + q, _RF + q, _GE2 + ql, left, right, kappa, chidt, e_c, g_delta, ih2, idt, inv)
                 if own:
                     red[k] = _dissipation(phi1, phi0, k)
             else:

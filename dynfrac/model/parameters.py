@@ -19,6 +19,11 @@ from .degradation import DEGRADATIONS, KINETICS
 from .energies import ENERGIES
 
 
+#: Smallest g_δ accepted for kinetic 'g_delta': below it broken nodes blow up whatever Δt
+#: (validation/vanishing_mass.md: g_δ ≤ 3e-4 diverged at every Δt from 9e-5 to 3.2e-3).
+G_DELTA_MIN = 1e-3
+
+
 class ParameterError(ValueError):
     """An invalid model or numerical parameter; ``field`` names it."""
 
@@ -100,7 +105,7 @@ class ModelParameters:
     e_c: float | None = None
     gamma0: float | None = None
     beta: float = 0.28
-    g_delta: float = 1e-3
+    g_delta: float = 1e-2
     j_min: float = 0.2
     _ec: float = field(init=False, repr=False, default=0.0)
 
@@ -198,6 +203,12 @@ class ModelParameters:
                 f"{dt:g} is unstable: must be in (0, {bound:.3g}] "
                 f"({safety:g} × the {lim.binding().replace('_', '-')} limit {lim.dt_max:.3g}; "
                 f"elastic {lim.elastic:.3g}, diffusion {lim.diffusion:.3g}, light-mass {lim.light_mass:.3g})" + hint,
+            )
+        if self.kinetic == "g_delta" and self.g_delta < G_DELTA_MIN:
+            raise ParameterError(
+                "model.g_delta",
+                f"{self.g_delta:g} is unstable at any time step: must be ≥ {G_DELTA_MIN:g} with kinetic 'g_delta' "
+                "(nearly massless broken nodes diverge; see validation/vanishing_mass.md)",
             )
         return lim
 

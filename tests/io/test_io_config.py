@@ -35,7 +35,7 @@ def test_defaults_are_the_documented_small_strip():
     assert (c.grid.height, c.grid.width, c.grid.spacing) == (40.0, 80.0, 0.2)
     assert c.grid.shape == (201, 401)
     assert c.model.energy == "neo-hookean" and c.model.degradation == "kkl" and c.model.kinetic == "g_delta"
-    assert c.model.e_c == 0.1 and c.model.gamma0 is None and c.model.g_delta == 1e-3
+    assert c.model.e_c == 0.1 and c.model.gamma0 is None and c.model.g_delta == 1e-2
     assert c.loading.w_over_gamma0 == 2.0 and c.loading.delta_y is None
     assert c.time.dt == 8e-4
     assert c.setup.kind == "strip" and c.setup.crack_length == 40.0 and c.setup.treadmill is True

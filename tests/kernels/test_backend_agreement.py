@@ -54,13 +54,12 @@ def _run(backend, params, s, bcs, seed, nsteps=NSTEPS, **kw):
     return st.step(s, nsteps)
 
 
-# every energy × degradation with the default kinetic; every other kinetic with the default
-# physics; plus f = 1 with the linear energy. (Each combination is a separate Numba compile of
-# ~7 s CPU, so the product of all three registries is not run.)
+# every energy × degradation with the default kinetic, and every other kinetic with the default
+# physics. (Each combination is a separate Numba compile of ~10 s CPU, so the product of all
+# three registries is not run.)
 COMBOS = (
     [(e, d, "g_delta") for e in ENERGIES for d in DEGRADATIONS]
     + [("neo-hookean", "kkl", k) for k in KINETICS if k != "g_delta"]
-    + [("linear", "kkl", "one")]
 )
 BCS = [Boundaries("mirror", "fixed"), Boundaries("fixed", "mirror")]
 

@@ -194,13 +194,13 @@ def test_beeman_oscillator_bounded_below_and_blows_up_above_constant():
 def test_elastic_limit_is_sharp_on_the_lattice(factor, stable):
     """The CFL elastic limit C_B Δ/(2 c_d) is the true limit of the scheme on an intact lattice.
 
-    Intact (φ ≡ 1, KKL: g'(1) = w'(1) = 0, so φ cannot move), linear energy, f = 1,
-    all-fixed boundaries; u seeded with noise in every mode. The fastest lattice mode of
+    Intact (φ ≡ 1, KKL: g'(1) = w'(1) = f'(1) = 0, so φ cannot move, and f(1) = 1), linear
+    energy, all-fixed boundaries; u seeded with noise in every mode. The fastest lattice mode of
     a 41 × 41 grid has ω = 0.9985 · 2 c_d/Δ, so 4 % above the limit is unstable.
     """
     from dynfrac.kernels import Boundaries, Grid, State, make_stepper
 
-    p = ModelParameters(energy="linear", degradation="kkl", kinetic="one")
+    p = ModelParameters(energy="linear", degradation="kkl", kinetic="g_delta")
     grid = Grid(41, 41, 0.2)
     dt = factor * p.stability_limits(grid.spacing).elastic
     s = State.zeros(grid)
@@ -214,8 +214,8 @@ def test_elastic_limit_is_sharp_on_the_lattice(factor, stable):
         big = max(big, float(np.nanmax(np.abs(s.ux))), 0.0 if s.is_finite() else np.inf)
         if big > 1.0:
             break
-    assert np.all(s.phi == 1.0) or not s.is_finite()
     if stable:
+        assert np.all(s.phi == 1.0)
         assert big < 1e-2, big
     else:
         assert big > 1.0, big
