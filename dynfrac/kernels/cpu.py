@@ -5,38 +5,51 @@ The sweep that starts step n+1 also finishes step n: both force evaluations
 it needs, ∇·(g_e(φ_{n+1}) P⁰(u_{n+1})) (step n's second force) and
 ∇·(g_e(φ_{n+2}) P⁰(u_{n+1})) (step n+1's first force), use the same
 undegraded stress P⁰ = ∂e/∂F(u_{n+1}), so F, e and P⁰ of every element are
-evaluated once per step. Walking its rows upwards, a block
+evaluated once per step (the unfused scheme needs them twice). Walking its
+rows upwards, a block, at row k,
 
-1. evaluates g, f, 1/f (and g', w', f') of φ_{n+1} on node row k+1, and F,
-   e and P⁰ of element row k from u_{n+1};
+1. evaluates F, e and P⁰ of element row k from u_{n+1}, stored as
+   Q± = P_·x ± P_·y (then a node's divergence is four products), together
+   with g and 5Δt/12f of φ_{n+1} on node row k+1 and g_e of element row k;
 2. completes v_{n+1} on node row k: the partial Beeman sum left by the
-   previous sweep plus 5Δt/12 · ∇·(g_e(φ_{n+1}) P⁰)/f(φ_{n+1});
-3. updates φ on node row k (forward Euler + irreversibility) and evaluates
-   g, f, 1/f of φ_{n+2} there;
-4. degrades the stress of element row k−1 with g_e(φ_{n+2});
-5. on node row k−1: the first force, a_{n+1} (with the Kelvin damping term
-   η∇²v_{n+1}), u_{n+2} and the partial Beeman sum of v_{n+2}.
+   previous sweep plus 5Δt/12 · ∇·(g_e(φ_{n+1}) P⁰)/f(φ_{n+1}), and the
+   Kelvin damping term η∇²v_{n+1} of node row k−1 (only on the columns
+   where η ≠ 0);
+3. updates φ on node row k (forward Euler + irreversibility), evaluates g,
+   1/f and the mass-rate term of φ_{n+2} there, and g_e(φ_{n+2}) of element
+   row k−1;
+4. on node row k−1: the first force, a_{n+1}, u_{n+2} and the partial Beeman
+   sum of v_{n+2} (v_{n+1} + (5(ã − ∇·P_{n+2}/f) + 8a_{n+1} − a_n)Δt/12).
 
-Row quantities live in small per-block ring buffers of whole rows, so each
+Each stage is one loop over a row, vectorised by LLVM (no branches but
+selects). Row quantities live in small per-block ring buffers of whole rows
+(padded so that rows do not share L1 sets), in the storage precision, so each
 element and node is evaluated once plus a halo of one to two rows at each
-block edge (recomputed identically by both neighbours, hence results are
-bitwise independent of the number of blocks). ``step(state, nsteps)`` runs
-nsteps + 1 sweeps: the first has no second force to finish (v_n is already
-complete) and a final, lighter sweep (``_finish``) completes v in place.
+block edge; halos are recomputed identically by both neighbours, hence
+results are bitwise independent of the number of blocks. The dissipation is
+summed per row (in an order fixed by the row length) and the rows in a fixed
+order. ``step(state, nsteps)`` runs nsteps sweeps — the first has no second
+force to finish (v_n is complete on entry) — and one lighter sweep
+(``_finish``) that completes v_{n+nsteps} in place, so that any split of the
+steps into calls gives bitwise the same states.
 
 φ, u and v are double-buffered (so blocks never race), a is updated in
 place; the state's fields are swapped with the spare buffers every sweep.
-All arithmetic is float64 whatever the storage precision; fields are rounded
-to it exactly where the reference rounds them (φ_{n+1}, u_{n+1}, v_{n+1}).
-The dissipation is summed per row and the rows summed in a fixed order.
+Arithmetic is float64 whatever the storage precision; the state is rounded
+to it where the reference rounds it (φ_{n+1}, u_{n+1}, v_{n+1}), and, in
+float32, so are the ring-buffer intermediates (e, P⁰, g, 1/f, …: their
+rounding is far below that of the stored fields they derive from).
 
 The pointwise physics is passed in as compiled functions from
 ``dynfrac.model``; nothing here knows which energy or degradation it runs.
 They are recompiled here from their Python source with NumPy's error model
-(no ZeroDivisionError checks), which lets LLVM vectorise the loops that call
-them; the arithmetic, and so every result, is unchanged.
+(no ZeroDivisionError checks, whose early exits keep LLVM from vectorising
+the loops that call them); the arithmetic, and so every result, is
+unchanged. Kernels taking dispatcher arguments cannot be cached on disk by
+Numba, so they compile once per process and physics combination.
 
-Peak memory: 12 fields per node (96 B in float64) plus ~60 rows per block.
+Memory: 12 fields per node (96 B/node in float64: the 7 state fields and 5
+spare buffers) plus 37 padded rows per block.
 """
 from __future__ import annotations
 
@@ -154,19 +167,14 @@ def _div(s, ql, qu, gl, gu, i):
 
 
 @numba.njit(**_HELP)
-def _complete_v(vpx, vpy, r, s, ql, qu, gl, gu, sif, wx, rw, wy, rwy, left, right, second):
-    """v_c on node row r → wx[rw], wy[rwy] (stored precision): if ``second``, the partial
-    sum vp[r] plus 5Δt/12 ∇·(g_e P⁰)/f (s[sif] holds 5Δt/12f), else a copy of vp[r]."""
+def _complete_v(vpx, vpy, r, s, ql, qu, gl, gu, sif, wx, rw, wy, rwy, left, right):
+    """v_c on node row r → wx[rw], wy[rwy] (stored precision): the partial Beeman sum vp[r]
+    plus 5Δt/12 ∇·(g_e P⁰)/f (s[sif] holds 5Δt/12f), boundary columns by their rule."""
     nx = vpx.shape[1]
-    if second:
-        for i in range(1, nx - 1):
-            fi = s[sif, i]
-            wx[rw, i] = vpx[r, i] + _div(s, ql, qu, gl, gu, i) * fi
-            wy[rwy, i] = vpy[r, i] + _div(s, ql + 2, qu + 2, gl, gu, i) * fi
-    else:
-        for i in range(1, nx - 1):
-            wx[rw, i] = vpx[r, i]
-            wy[rwy, i] = vpy[r, i]
+    for i in range(1, nx - 1):
+        fi = s[sif, i]
+        wx[rw, i] = vpx[r, i] + _div(s, ql, qu, gl, gu, i) * fi
+        wy[rwy, i] = vpy[r, i] + _div(s, ql + 2, qu + 2, gl, gu, i) * fi
     if left == MIRROR:
         wx[rw, 0] = wx[rw, 1]
         wy[rwy, 0] = wy[rwy, 1]
@@ -364,7 +372,7 @@ def _sweep(energy_fn, stress_fn, degr_fn, kin_fn,
             rv = k % 3
             if second and k >= 1 and k <= ny - 2:
                 _complete_v(vx0, vy0, k, sc, _Q + 4 * ((k - 1) % 3), _Q + 4 * (k % 3), _GE1 + (k - 1) % 2,
-                            _GE1 + k % 2, _IF1 + k % 2, ss, _VX + rv, ss, _VY + rv, left, right, True)
+                            _GE1 + k % 2, _IF1 + k % 2, ss, _VX + rv, ss, _VY + rv, left, right)
             else:
                 _copy_row(vx0, k, ss, _VX + rv)
                 _copy_row(vy0, k, ss, _VY + rv)
@@ -417,7 +425,7 @@ def _finish(energy_fn, stress_fn, degr_fn, kin_fn, phi, ux, uy, vx, vy, left, ri
             if r >= j0 + 1:
                 j = r - 1
                 _complete_v(vx, vy, j, sc, _Q + 4 * ((j - 1) % 3), _Q + 4 * (j % 3), _GE1 + (j - 1) % 2,
-                            _GE1 + j % 2, _IF1 + j % 2, vx, j, vy, j, left, right, True)
+                            _GE1 + j % 2, _IF1 + j % 2, vx, j, vy, j, left, right)
 
 
 def _nonzero_spans(eta: np.ndarray) -> np.ndarray:
@@ -428,13 +436,14 @@ def _nonzero_spans(eta: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(edges.reshape(-1, 2), dtype=np.int64)
 
 
-def _row_stride(nx: int) -> int:
-    """Scratch row length: ≥ nx, a multiple of 8 elements and an odd number of 64-byte lines
-    (for float64) so that the rows of a block do not all fall in the same L1 cache sets."""
-    w = -(-nx // 8) * 8
-    if (w // 8) % 2 == 0:
-        w += 8
-    return w
+def _row_stride(nx: int, itemsize: int) -> int:
+    """Scratch row length (elements): ≥ nx and an odd number of 64-byte cache lines, so that
+    the rows of a block do not all fall in the same L1 cache sets."""
+    per_line = 64 // itemsize
+    lines = -(-nx // per_line)
+    if lines % 2 == 0:
+        lines += 1
+    return lines * per_line
 
 
 def default_blocks(ny: int) -> int:
@@ -469,10 +478,11 @@ class CpuStepper:
         if self._spare is None or self._spare["phi"].dtype != s.dtype or self._spare["phi"].shape != s.phi.shape:
             self._spare = {k: np.empty_like(s.phi) for k in ("phi", "ux", "uy", "vx", "vy")}
         nx, ny = s.phi.shape[1], s.phi.shape[0]
-        if (self._scratch is None or self._scratch[1].dtype != s.dtype or self._scratch[0].shape[2] != _row_stride(nx)
+        if (self._scratch is None or self._scratch[1].dtype != s.dtype
+                or self._scratch[0].shape[2] != _row_stride(nx, s.dtype.itemsize)
                 or self._scratch[2].shape[0] != ny):
-            w = _row_stride(nx)
-            self._scratch = (np.empty((self.nblocks, _NR64, w)), np.empty((self.nblocks, _NRS, w), s.dtype),
+            w = _row_stride(nx, s.dtype.itemsize)
+            self._scratch = (np.empty((self.nblocks, _NR64, w), s.dtype), np.empty((self.nblocks, _NRS, w), s.dtype),
                              np.zeros(ny))
         return self._spare, self._scratch
 
@@ -491,23 +501,30 @@ class CpuStepper:
         s.phi, s.ux, s.uy, s.vx, s.vy = new
 
     def step(self, s: State, nsteps: int = 1) -> State:
+        """Advance ``s`` by ``nsteps`` steps in place (its φ, u, v arrays are swapped with the
+        stepper's spare buffers; a is updated in place); returns ``s``."""
         if nsteps <= 0:
             return s
+        if s.phi.shape != (self.grid.ny, self.grid.nx):
+            raise ValueError(f"state shape {s.phi.shape} does not match the grid {self.grid.shape}")
         c = self.const
         left, right = self.boundaries.codes
         en, st, dg, kn = self.fns
         sp, (scr, scr_s, red) = self._buffers(s)
-        if s.phi.shape != (self.grid.ny, self.grid.nx):
-            raise ValueError(f"state shape {s.phi.shape} does not match the grid {self.grid.shape}")
         scale = c.spacing * c.spacing / (c.chi * c.dt)
-        for n in range(nsteps):
-            _sweep(en, st, dg, kn, s.phi, s.ux, s.uy, s.vx, s.vy, s.ax, s.ay,
-                   sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"], self._etas, self._spans, left, right,
-                   c.dt, c.spacing, c.kappa, c.chi, c.e_c, c.g_delta, c.j_min, n > 0, self.nblocks,
-                   scr, scr_s, red)
-            self._swap(s, sp)
-            s.dissipated += float(red.sum()) * scale
-            s.step += 1
-        _finish(en, st, dg, kn, s.phi, s.ux, s.uy, s.vx, s.vy, left, right, c.dt, c.spacing, c.g_delta, c.j_min,
-                self.nblocks, scr)
+        done = 0
+        try:
+            for n in range(nsteps):
+                _sweep(en, st, dg, kn, s.phi, s.ux, s.uy, s.vx, s.vy, s.ax, s.ay,
+                       sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"], self._etas, self._spans, left, right,
+                       c.dt, c.spacing, c.kappa, c.chi, c.e_c, c.g_delta, c.j_min, n > 0, self.nblocks,
+                       scr, scr_s, red)
+                self._swap(s, sp)
+                s.dissipated += float(red.sum()) * scale
+                s.step += 1
+                done += 1
+        finally:
+            if done:  # v of the last step taken is still the partial Beeman sum: complete it
+                _finish(en, st, dg, kn, s.phi, s.ux, s.uy, s.vx, s.vy, left, right, c.dt, c.spacing, c.g_delta,
+                        c.j_min, self.nblocks, scr)
         return s
