@@ -13,12 +13,13 @@ Measures, in one run:
   from 0 to 0.5 over the 10 % of columns next to the right (fixed) edge.
   Compile time is excluded (each stepper is warmed up first); every figure
   is the best of several repeats (the machine may be shared: compare ratios
-  within one run). The cpu stepper is timed with ``step(state, 20)``, the
-  reference with a few single steps;
+  within one run). The cpu stepper is timed with ``step(state, 20)`` on
+  Numba's threads and again on one thread (per-core efficiency, which a busy
+  machine disturbs less), the reference with a few single steps;
 * the machine's copy bandwidth: bytes read + written per second by
   ``np.copyto`` (one thread) and by a parallel Numba copy loop, on arrays
-  much larger than the last-level cache, best of several (the larger of the
-  two is the bandwidth used below);
+  of 4 × the last-level cache (at most 2 GiB; 512 MiB with ``--quick``),
+  best of several (the larger of the two is the bandwidth used below);
 * the bandwidth floor: 7 fields (φ, u_x, u_y, v_x, v_y, a_x, a_y) read and
   written once per step is 14 × itemsize bytes per node-step, and the
   fraction of it reached = node-steps/s × floor bytes / bandwidth;
@@ -27,9 +28,10 @@ Measures, in one run:
   (spare buffers, scratch, temporaries), traced with ``tracemalloc`` from
   the stepper's construction through its first steps.
 
-The results table (with the machine, Numba threads, date and versions) is
-written between markers into ``benchmarks/RESULTS.md`` (``--no-write``:
-print only).
+The results table (with the machine, Numba threads and threading layer,
+date, versions and load average) is written between markers into
+``benchmarks/RESULTS.md`` (``--no-write``: print only). The threading layer
+is Numba's choice unless ``NUMBA_THREADING_LAYER`` says otherwise.
 """
 from __future__ import annotations
 
@@ -76,6 +78,12 @@ def realistic_state(n: int, dtype) -> tuple[Grid, State, np.ndarray, Boundaries]
     damping = np.zeros(nx)
     damping[nx - layer:] = np.linspace(0.0, 0.5, layer)
     return grid, s, damping, Boundaries("mirror", "fixed")
+
+
+PHYSICS = ("KKL degradation, kinetic g_δ, e_c = 0.1, β = 0.28, Δt = 8e-4, Δ = 0.2, "
+           "columns mirror/fixed")
+STATE = ("φ = 1 with a φ = 0 band (5 rows) from the left edge to the centre, u_y = 0.02 (y − H/2), "
+         "v ~ N(0, 1e-3), damping 0 → 0.5 over the right 10 % of columns")
 
 
 def params(energy: str) -> ModelParameters:
@@ -170,6 +178,7 @@ def run(quick: bool) -> dict:
     dtypes = (np.float64, np.float32)
     cpu_repeats = 3 if quick else 7
     info = {
+        "g_delta": params("neo-hookean").g_delta,
         "cpu": cpu_model(),
         "cores": os.cpu_count(),
         "threads": numba.get_num_threads(),
@@ -209,6 +218,15 @@ def run(quick: bool) -> dict:
                 cpu = mk_cpu()
                 cpu.step(s, CPU_STEPS)  # warm-up
                 res["cpu"] = nodes / time_stepper(cpu, s, CPU_STEPS, cpu_repeats)
+                # the same on one thread (per-core efficiency; less sensitive to a busy machine)
+                threads = numba.get_num_threads()
+                numba.set_num_threads(1)
+                try:
+                    cpu1 = mk_cpu()
+                    cpu1.step(s, 2)
+                    res["cpu1"] = nodes / time_stepper(cpu1, s, CPU_STEPS, cpu_repeats)
+                finally:
+                    numba.set_num_threads(threads)
                 # reference
                 mk_ref = lambda: ReferenceStepper(p, grid, DT, bcs, damping)  # noqa: E731
                 s = s0.copy()
@@ -222,8 +240,8 @@ def run(quick: bool) -> dict:
                 res["ref_frac"] = res["ref"] * floor / bandwidth
                 rows.append(res)
                 print(f"{energy:11s} {n:4d}² {res['dtype']:7s}  reference {res['ref']:.3e}  cpu {res['cpu']:.3e} "
-                      f"node-steps/s  ({res['cpu_frac']:.0%} of floor, ×{res['cpu'] / res['ref']:.0f}; "
-                      f"{res['cpu_bpn']:.0f} B/node)", flush=True)
+                      f"(1 thread {res['cpu1']:.3e}) node-steps/s  ({res['cpu_frac']:.0%} of floor, "
+                      f"×{res['cpu'] / res['ref']:.0f}; {res['cpu_bpn']:.0f} B/node)", flush=True)
     info["load_end"] = os.getloadavg() if hasattr(os, "getloadavg") else None
     return {"info": info, "rows": rows, "bandwidth": bandwidth}
 
@@ -249,17 +267,19 @@ def markdown(result: dict) -> str:
         + f"; **{bw / 1e9:.1f} GB/s** used for the floor",
         f"- floor: 14 × itemsize bytes per node-step (7 fields read + written once): 112 B (float64), "
         f"56 B (float32) → {bw / 112:.2e} resp. {bw / 56:.2e} node-steps/s",
-        f"- cpu timed as `step(state, {CPU_STEPS})`, best of several calls; reference: best single step",
+        f"- cpu timed as `step(state, {CPU_STEPS})`, best of several calls (also on 1 Numba thread); "
+        "reference: best single step",
+        f"- physics: {PHYSICS} (g_δ = {info['g_delta']:g}); state: {STATE}",
         "",
-        "| energy | nodes | dtype | reference node-steps/s | cpu node-steps/s | cpu / reference "
-        "| cpu % of floor | reference % of floor | cpu B/node | reference B/node |",
-        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
+        f"| energy | nodes | dtype | reference node-steps/s | cpu node-steps/s ({info['threads']} threads) "
+        "| cpu / reference | cpu % of floor | reference % of floor | cpu, 1 thread | cpu B/node | reference B/node |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         lines.append(
             f"| {r['energy']} | {r['n']}² | {r['dtype']} | {r['ref']:.3g} | {r['cpu']:.3g} | "
             f"{r['cpu'] / r['ref']:.0f}× | {100 * r['cpu_frac']:.0f} % | {100 * r['ref_frac']:.1f} % | "
-            f"{r['cpu_bpn']:.0f} | {r['ref_bpn']:.0f} |")
+            f"{r['cpu1']:.3g} | {r['cpu_bpn']:.0f} | {r['ref_bpn']:.0f} |")
     lines += [
         "",
         "B/node: state + the stepper's spare buffers, scratch and temporaries (peak, traced with tracemalloc) "

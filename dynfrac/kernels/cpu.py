@@ -36,9 +36,11 @@ steps into calls gives bitwise the same states.
 φ, u and v are double-buffered (so blocks never race), a is updated in
 place; the state's fields are swapped with the spare buffers every sweep.
 Arithmetic is float64 whatever the storage precision; the state is rounded
-to it where the reference rounds it (φ_{n+1}, u_{n+1}, v_{n+1}), and, in
-float32, so are the ring-buffer intermediates (e, P⁰, g, 1/f, …: their
-rounding is far below that of the stored fields they derive from).
+to it where the reference rounds it (φ_{n+1}, u_{n+1}, v_{n+1}, a_n) and so,
+in float32, are the partial Beeman sum of v kept between sweeps and the
+ring-buffer intermediates (e, P⁰, g, 1/f, …: their rounding is far below that
+of the stored fields they derive from; float32 results stay as close to the
+float64 reference as the reference's own float32 results are).
 
 The pointwise physics is passed in as compiled functions from
 ``dynfrac.model``; nothing here knows which energy or degradation it runs.
