@@ -47,6 +47,7 @@ from .kernels.reference import discrete_energies
 from .setups import build_setup
 
 VELOCITY_WINDOW = 1.0  # ξ/c_s: the tip speed is the least-squares slope of x_tip(t) over this window
+TRANSIENT_TIME = 2.0  # ξ/c_s: v_max ignores the first moments, while the seeded φ profile relaxes
 RUNAWAY_SPEED = 50.0  # c_s: |v| above this anywhere is a runaway state
 TIMESERIES_COLUMNS = ["step", "t", "x_tip", "y_tip", "v", "d_over_H", "x_offset", "T", "U", "U_strain",
                       "dissipated", "E_total", "max_speed", "min_phi"]
@@ -271,8 +272,9 @@ class Simulation:
         self.relax_report = rep.as_dict()
         self.log(f"relaxation: {'converged' if rep.converged else 'NOT converged'} in {rep.iterations} Newton "
                  f"iterations to residual {rep.residual:.2e} ({_time.perf_counter() - t0:.1f} s)")
-        tip = locate_tip(state.phi, self.grid.spacing, 0.0, self.setup.y0)
-        state.extra.update({"x0": 0.0, "x_tip0": tip.x, "tip_t": [0.0], "tip_x": [tip.x], "x_tip": tip.x,
+        x0 = float(state.extra.get("x0", 0.0))  # the setup chooses its frame: x of column 0
+        tip = locate_tip(state.phi, self.grid.spacing, x0, self.setup.y0)
+        state.extra.update({"x0": x0, "x_tip0": tip.x, "tip_t": [0.0], "tip_x": [tip.x], "x_tip": tip.x,
                             "y_tip": tip.y, "v": float("nan"), "v_max": 0.0, "wall": 0.0})
         return state, False
 
@@ -297,7 +299,7 @@ class Simulation:
         ex["tip_x"] = [xx[k] for k in keep]
         v = smoothed_velocity(np.array(ex["tip_t"]), np.array(ex["tip_x"]), VELOCITY_WINDOW)
         ex["x_tip"], ex["y_tip"], ex["v"] = tip.x, tip.y, v
-        if np.isfinite(v):
+        if np.isfinite(v) and t > TRANSIENT_TIME:  # skip the initial relaxation of the φ profile
             ex["v_max"] = max(ex.get("v_max", 0.0), v)
         en = discrete_energies(state, self.params, self.grid)
         speed = float(np.sqrt(np.max(state.vx.astype(np.float64) ** 2 + state.vy.astype(np.float64) ** 2)))

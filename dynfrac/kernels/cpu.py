@@ -469,12 +469,22 @@ class CpuStepper:
         self.fns = tuple(_numpy_error_model(f) for f in (
             ENERGIES[params.energy].energy, ENERGIES[params.energy].stress,
             DEGRADATIONS[params.degradation].fn, KINETICS[params.kinetic].fn))
-        self.damping = np.zeros(grid.nx) if damping is None else np.ascontiguousarray(damping, dtype=np.float64)
-        self._etas = self.damping / (grid.spacing * grid.spacing)  # η/Δ², the damping force's prefactor
-        self._spans = _nonzero_spans(self.damping)
+        self.damping = np.zeros(grid.nx) if damping is None else damping
         self.nblocks = nblocks or default_blocks(grid.ny)
         self._spare: dict | None = None
         self._scratch: tuple | None = None
+
+    @property
+    def damping(self) -> np.ndarray:
+        return self._damping
+
+    @damping.setter
+    def damping(self, damping) -> None:
+        """Set η per column; the derived η/Δ² and the nonzero spans follow (the run loop moves the
+        damping band with the tip and the treadmill every tick)."""
+        self._damping = np.ascontiguousarray(damping, dtype=np.float64)
+        self._etas = self._damping / (self.grid.spacing * self.grid.spacing)  # η/Δ², the damping force's prefactor
+        self._spans = _nonzero_spans(self._damping)
 
     def _buffers(self, s: State):
         if self._spare is None or self._spare["phi"].dtype != s.dtype or self._spare["phi"].shape != s.phi.shape:

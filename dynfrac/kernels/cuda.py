@@ -491,9 +491,23 @@ class CudaStepper:
         cst = np.array([c.dt, c.spacing, c.kappa, c.chi, c.e_c, c.g_delta, c.j_min,
                         float(left == MIRROR), float(right == MIRROR)], dtype=np.float64)
         self._sim = simulator_enabled()
-        self._d_eta = cuda.to_device(self.damping)
+        self._d_eta = cuda.to_device(self._damping)
         self._d_cst = cuda.to_device(cst)
         self._launch: dict = {}
+
+    @property
+    def damping(self) -> np.ndarray:
+        return self._damping
+
+    @damping.setter
+    def damping(self, damping) -> None:
+        """Set η per column (the run loop moves the band every tick); re-uploaded to the device."""
+        d = np.ascontiguousarray(damping, dtype=np.float64)
+        if d.shape != (self.grid.nx,):
+            raise ValueError(f"damping: expected shape ({self.grid.nx},), got {d.shape}")
+        self._damping = d
+        if getattr(self, "_d_eta", None) is not None:
+            self._d_eta.copy_to_device(d)
 
     # -- device residency ----------------------------------------------------
     def _check(self, s: State) -> np.dtype:

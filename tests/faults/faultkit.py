@@ -10,7 +10,6 @@ from __future__ import annotations
 import collections
 import json
 import os
-import shutil
 import subprocess
 import sys
 import threading
@@ -125,8 +124,3 @@ def assert_prefix_of(ref: Path, run: Path) -> int:
     for k, a in state.arrays().items():
         assert np.isfinite(a).all(), k
     return state.step
-
-
-def copy_run(src: Path, dst: Path) -> Path:
-    shutil.copytree(src, dst)
-    return dst
