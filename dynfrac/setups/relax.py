@@ -130,6 +130,8 @@ def relax(params: ModelParameters, grid: Grid, phi: np.ndarray, ux: np.ndarray, 
         F = element_F(ux, uy, h)
         P = stress_on(fb.energy, F, params.j_min)
         stress_scale = float(max(np.abs(fb.g_e * p).max() for p in P)) or 1.0
+    if not stress_scale > 1e-300:  # a vanishing load: measure the residual in units of μ
+        stress_scale = 1.0
     res = fb.residual(ux, uy)
     hist = [norm(res) * h / stress_scale]
     it = 0

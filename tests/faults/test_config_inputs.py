@@ -256,8 +256,6 @@ def test_valid_extreme_configurations_run_without_a_traceback(tmp_path):
     count("bad inputs tried: real runs of extreme valid values", len(EXTREME_RUNS))
 
 
-@pytest.mark.xfail(strict=True, reason="dynfrac/setups/relax.py divides by stress_scale = 0 when the load is "
-                   "~0 (ZeroDivisionError traceback); reported to the lead — fix there, then drop this xfail")
 def test_a_vanishing_load_runs_without_a_traceback(tmp_path):
     ((rc, err),) = finish([_extreme_run(tmp_path, "loading.delta_y=5e-324")])
     assert "Traceback" not in err and rc in (0, 2), err
