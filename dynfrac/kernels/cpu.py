@@ -67,8 +67,8 @@ from .common import MIRROR, Boundaries, Grid, State, StepConstants
 _OPTS = dict(parallel=True, nogil=True, error_model="numpy")
 _HELP = dict(nogil=True, error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
 
-# --- per-block scratch layout: float64 rows ----------------------------------
-# node rows of φ_c (ring of 2): g, 1/f
+# --- per-block scratch rows (``scratch``, in the state's precision) ------------
+# node rows of φ_c (ring of 2): g, 5Δt/(12 f)
 _G1, _IF1 = 0, 2
 # element rows: e (ring of 2); the stress combinations Q (4 rows, ring of 3, see
 # ``_elem_row``); g_e(φ_c), g_e(φ_{c+1}) (rings of 2)
@@ -77,8 +77,8 @@ _E, _Q, _GE1, _GE2 = 4, 6, 18, 20
 _G2, _IF2, _RF = 22, 24, 26
 # node row: η∇²v_c (x, y)
 _LX, _LY = 28, 29
-_NR64 = 30
-# --- per-block scratch rows in the state's precision ---------------------------
+_NR = 30
+# --- per-block scratch rows (``scratch_s``, in the state's precision) ----------
 # φ_{c+1} of a halo row; complete v_c (rings of 3)
 _PH, _VX, _VY = 0, 1, 4
 _NRS = 7
@@ -126,10 +126,12 @@ def _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux, uy, phi, m, inv, j_min,
         out[sif, 0] = c5 / f
         gprev = g
     for i in range(ne):
-        a, b, c, d = np.float64(ux[m, i]), np.float64(ux[m, i + 1]), np.float64(ux[m + 1, i]), np.float64(ux[m + 1, i + 1])
+        a, b = np.float64(ux[m, i]), np.float64(ux[m, i + 1])  # corners: a b below, c d above
+        c, d = np.float64(ux[m + 1, i]), np.float64(ux[m + 1, i + 1])
         Fxx = 1.0 + ((b - a) + (d - c)) * inv
         Fxy = ((c - a) + (d - b)) * inv
-        a, b, c, d = np.float64(uy[m, i]), np.float64(uy[m, i + 1]), np.float64(uy[m + 1, i]), np.float64(uy[m + 1, i + 1])
+        a, b = np.float64(uy[m, i]), np.float64(uy[m, i + 1])  # corners: a b below, c d above
+        c, d = np.float64(uy[m + 1, i]), np.float64(uy[m + 1, i + 1])
         Fyx = ((b - a) + (d - c)) * inv
         Fyy = 1.0 + ((c - a) + (d - b)) * inv
         if energy:
@@ -480,11 +482,15 @@ class CpuStepper:
 
     @damping.setter
     def damping(self, damping) -> None:
-        """Set η per column; the derived η/Δ² and the nonzero spans follow (the run loop moves the
-        damping band with the tip and the treadmill every tick)."""
+        """Set η per column (the run loop moves the damping band with the tip and the treadmill
+        every tick); ``step`` derives η/Δ² and the nonzero spans from it on every call, so
+        changing the array in place works as well."""
         self._damping = np.ascontiguousarray(damping, dtype=np.float64)
-        self._etas = self._damping / (self.grid.spacing * self.grid.spacing)  # η/Δ², the damping force's prefactor
-        self._spans = _nonzero_spans(self._damping)
+
+    def _damping_terms(self) -> tuple[np.ndarray, np.ndarray]:
+        """η/Δ² per column (the damping force's prefactor) and the column spans where η ≠ 0."""
+        h = self.grid.spacing
+        return self._damping / (h * h), _nonzero_spans(self._damping)
 
     def _buffers(self, s: State):
         if self._spare is None or self._spare["phi"].dtype != s.dtype or self._spare["phi"].shape != s.phi.shape:
@@ -494,7 +500,7 @@ class CpuStepper:
                 or self._scratch[0].shape[2] != _row_stride(nx, s.dtype.itemsize)
                 or self._scratch[2].shape[0] != ny):
             w = _row_stride(nx, s.dtype.itemsize)
-            self._scratch = (np.empty((self.nblocks, _NR64, w), s.dtype), np.empty((self.nblocks, _NRS, w), s.dtype),
+            self._scratch = (np.empty((self.nblocks, _NR, w), s.dtype), np.empty((self.nblocks, _NRS, w), s.dtype),
                              np.zeros(ny))
         return self._spare, self._scratch
 
@@ -505,7 +511,7 @@ class CpuStepper:
             n += sum(a.nbytes for a in self._spare.values())
         if self._scratch is not None:
             n += sum(a.nbytes for a in self._scratch)
-        return n + self.damping.nbytes + self._etas.nbytes
+        return n + 2 * self.damping.nbytes  # η and, during a step, η/Δ²
 
     def _swap(self, s: State, sp: dict) -> None:
         new = (sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"])
@@ -524,11 +530,12 @@ class CpuStepper:
         en, st, dg, kn = self.fns
         sp, (scr, scr_s, red) = self._buffers(s)
         scale = c.spacing * c.spacing / (c.chi * c.dt)
+        etas, spans = self._damping_terms()
         done = 0
         try:
             for n in range(nsteps):
                 _sweep(en, st, dg, kn, s.phi, s.ux, s.uy, s.vx, s.vy, s.ax, s.ay,
-                       sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"], self._etas, self._spans, left, right,
+                       sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"], etas, spans, left, right,
                        c.dt, c.spacing, c.kappa, c.chi, c.e_c, c.g_delta, c.j_min, n > 0, self.nblocks,
                        scr, scr_s, red)
                 self._swap(s, sp)

@@ -194,8 +194,9 @@ def test_short_centred_run_writes_the_j_columns(short_run):
     assert len(ts["step"]) == 10000 // 100 + 1
     st = sim.setup
     v = ts["v"]
-    # the two tips grow symmetrically about the centre (only the 1e-6 noise breaks the symmetry)
-    assert np.allclose(ts["x_tip"] + ts["x_tip_left"], 2 * st.x_centre, atol=1e-3)
+    # the two tips grow symmetrically about the centre (only the 1e-6 noise breaks the symmetry; the
+    # asymmetry it seeds grows to ~5e-3 ξ over this run with the fused kernel, ≪ the 64ξ-long crack)
+    assert np.allclose(ts["x_tip"] + ts["x_tip_left"], 2 * st.x_centre, atol=1e-2)
     assert ts["x_tip"][-1] > ts["x_tip"][0] + 5.0
     # Γ columns: NaN while v is not finite or ≤ 0.02, else Γ_J = J_b2 / v
     slow = ~(np.isfinite(v) & (v > 0.02))

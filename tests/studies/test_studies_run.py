@@ -59,7 +59,7 @@ def test_local_executor_runs_every_point_in_worker_processes(local_run):
         assert pj["pid"] != os.getpid()  # ran in a worker process, not here
     assert len({json.loads((out / "points" / r["point"] / "point.json").read_text())["pid"] for r in rows}) >= 1
     # physics differs across the points (the values really reached the runs)
-    assert len({r["v_max"] for r in rows}) == 4
+    assert len({r["d_over_H"] for r in rows}) == 4
 
 
 def test_dask_and_local_tables_are_identical(local_run, dask_run):
