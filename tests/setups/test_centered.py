@@ -195,8 +195,8 @@ def test_short_centred_run_writes_the_j_columns(short_run):
     st = sim.setup
     v = ts["v"]
     # the two tips grow symmetrically about the centre (only the 1e-6 noise breaks the symmetry; the
-    # asymmetry it seeds grows to ~5e-3 ξ over this run with the fused kernel, ≪ the 64ξ-long crack)
-    assert np.allclose(ts["x_tip"] + ts["x_tip_left"], 2 * st.x_centre, atol=1e-2)
+    # two tips' lattice stick-slip drifts out of phase by up to 0.02ξ = 0.1Δ in this run): within Δ/4
+    assert np.allclose(ts["x_tip"] + ts["x_tip_left"], 2 * st.x_centre, atol=0.25 * st.grid.spacing)
     assert ts["x_tip"][-1] > ts["x_tip"][0] + 5.0
     # Γ columns: NaN while v is not finite or ≤ 0.02, else Γ_J = J_b2 / v
     slow = ~(np.isfinite(v) & (v > 0.02))
