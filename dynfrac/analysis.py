@@ -194,6 +194,16 @@ def _value_at_step(ts: dict, name: str, step: int) -> float:
 
 
 # ------------------------------------------------------------------ measurements
+def snapshot_split(phi, setup, x0: float):
+    """``split_info`` of a φ snapshot (ny, nx) whose column 0 is at ``x0`` (ξ), as the analysis reads it:
+    the whole strip, or the centred crack's right half only (x ≥ x_centre; branches run in +x)."""
+    h = setup.grid.spacing
+    if getattr(setup, "name", "") == "centered":
+        i_c = int(setup.centre_col)
+        phi, x0 = phi[:, i_c:], x0 + i_c * h
+    return split_info(phi, h, x0, setup.y0)
+
+
 def snapshot_measurements(arrays: dict, x0: float, setup, params, v: float) -> dict:
     """Tip, split, ℓ and ε_yy ahead of the tip of one snapshot (see the module docstring).
 
@@ -207,15 +217,8 @@ def snapshot_measurements(arrays: dict, x0: float, setup, params, v: float) -> d
     ny, nx = phi.shape
     tip = locate_tip(phi, h, x0, y0)
     out: dict = {"tip": {"x": tip.x, "y": tip.y, "found": bool(tip.found)}}
-    centered = getattr(setup, "name", "") == "centered"
-    # split info: the centred crack's right half only (branches are found running in +x)
-    if centered:
-        i_c = int(setup.centre_col)
-        sphi, sx0 = phi[:, i_c:], x0 + i_c * h
-    else:
-        sphi, sx0 = phi, x0
     try:
-        si = split_info(sphi, h, sx0, y0)
+        si = snapshot_split(phi, setup, x0)
         out["split_obj"] = si
         out["split"] = {"split": bool(si.split), "n_branches": int(si.n_branches), "split_x": si.split_x,
                         "split_y": si.split_y, "half_angle": si.half_angle, "angles": list(si.angles),

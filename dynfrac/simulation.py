@@ -48,6 +48,7 @@ from .setups import build_setup
 
 VELOCITY_WINDOW = 1.0  # ξ/c_s: the tip speed is the least-squares slope of x_tip(t) over this window
 TRANSIENT_TIME = 2.0  # ξ/c_s: v_max ignores the first moments, while the seeded φ profile relaxes
+SPLIT_CHECK_INTERVAL = 1.0  # ξ/c_s between tip-split checks of run.stop_after_split
 RUNAWAY_SPEED = 50.0  # c_s: |v| above this anywhere is a runaway state
 TIMESERIES_COLUMNS = ["step", "t", "x_tip", "y_tip", "v", "d_over_H", "x_offset", "T", "U", "U_strain",
                       "dissipated", "E_total", "max_speed", "min_phi"]
@@ -468,11 +469,39 @@ class Simulation:
             return "finished", f"t = {t:.6g} ≥ max_time"
         if cfg.run.max_steps is not None and state.step >= cfg.run.max_steps:
             return "finished", f"step {state.step} ≥ max_steps"
+        if cfg.run.stop_after_split is not None and state.step > 0:
+            split = self._split_check(state)
+            if split is not None:
+                return "finished", split
         if self.setup.crack_at_end(state, ex["x_tip"]):
             return "finished", "crack reached the end of the box"
         if cfg.run.wall_clock_limit is not None and _time.perf_counter() - wall0 >= cfg.run.wall_clock_limit:
             return "wall-clock-limit", f"wall-clock limit {cfg.run.wall_clock_limit:g} s reached (resumable)"
         return None
+
+    def _split_check(self, state):
+        """run.stop_after_split: on ticks that cross a multiple of SPLIT_CHECK_INTERVAL (a function of the
+        step alone, so a resumed run checks at the same steps), the reason to stop or None."""
+        t, t_prev = state.step * self.dt, (state.step - self.every) * self.dt
+        k = SPLIT_CHECK_INTERVAL
+        if math.floor(t / k + 1e-9) <= math.floor(t_prev / k + 1e-9):
+            return None
+        from .analysis import snapshot_split
+
+        try:
+            si = snapshot_split(np.asarray(state.phi, dtype=np.float64), self.setup, state.extra["x0"])
+        except Exception:  # noqa: BLE001 - a degenerate field is "not split"
+            return None
+        if not si.split or len(si.branches) < 2:
+            return None
+        # two live branches: the leader this far past the split, the next one at least half as far
+        # (a frustrated side branch that stalls does not stop the run)
+        past = sorted((b.x - si.split_x for b in si.branches), reverse=True)
+        limit = self.cfg.run.stop_after_split
+        if past[0] < limit or past[1] < 0.5 * limit:
+            return None
+        return (f"tip-split at x = {si.split_x:.1f} ξ, branches {past[0]:.1f} and {past[1]:.1f} ξ past it "
+                f"(stop_after_split = {limit:g})")
 
     # ------------------------------------------------------------------ progress / summary
     def _progress(self, state):

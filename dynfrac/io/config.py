@@ -81,6 +81,7 @@ HASH_EXCLUDED_KEYS: frozenset[str] = frozenset(
         "run.max_distance",  # stopping rules: where the run ends, not its trajectory
         "run.max_time",
         "run.max_steps",
+        "run.stop_after_split",
         "output.checkpoint_every",  # checkpoint cadence / retention
         "output.checkpoint_wall_seconds",
         "output.keep_checkpoints",
@@ -345,6 +346,13 @@ class RunSection(_Section):
     max_steps: int | None = _f(None, "Stop after this many steps (omit = no limit).", ge=1)
     wall_clock_limit: float | None = _f(
         None, "Checkpoint and stop after this much wall-clock time (omit = no limit).", units="s", gt=0.0
+    )
+    stop_after_split: float | None = _f(
+        None,
+        "Stop once the crack has tip-split and its leading branch tip is this far past the split point "
+        "(checked every 1 ξ/c_s; ≥ 30 lets the analysis fit the branch angle over 5–30 ξ; omit = never).",
+        units="ξ",
+        gt=0.0,
     )
     progress: bool = _f(True, "Show a progress bar.")
 
