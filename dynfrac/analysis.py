@@ -23,7 +23,8 @@ Contents of ``"analysis"``:
   (``diagnostics.oscillation.analyze_path``; for the centred crack the
   right-hand tip): oscillating, λ (wavelength), A (amplitude), onset_x,
   n_cycles, noise, threshold, x_range, and v_c = the speed when the tip first
-  reaches onset_x (``onset_velocity``, averaged over 1 ξ/c_s). When the snapshot
+  reaches onset_x (``onset_velocity``, averaged over 1 ξ/c_s), v_split = the speed when it
+  reached the split point (null without a split). When the snapshot
   shows a split, the path is analysed up to the split point (the parent path).
 - ``tip``: tip (x, y) located in the snapshot; ``rows``, t_end, x_tip_end, v_max, d_over_H_end.
 - ``split``: ``diagnostics.branches.split_info`` of the snapshot (for the
@@ -256,7 +257,7 @@ def snapshot_measurements(arrays: dict, x0: float, setup, params, v: float) -> d
     out["Gamma_diss_snapshot"] = float("nan")
     if np.isfinite(v) and v > 0 and tip.found:
         x_lo = tip.x - DISS_WINDOW * H
-        seed_end = (setup.seed_end if centered else
+        seed_end = (setup.seed_end if getattr(setup, "name", "") == "centered" else
                     getattr(setup, "crack_length", -np.inf) + 2.0 * getattr(setup, "crack_width", 0.0))
         if x_lo >= seed_end:
             region = (x_lo, tip.x + DISS_WINDOW * H, -np.inf, np.inf)
@@ -273,11 +274,14 @@ def path_measurements(ts: dict, split_x: float = float("nan")):
     d = pa.as_dict()
     t = np.asarray(ts.get("t", []), dtype=float)
     v = np.asarray(ts.get("v", []), dtype=float)
-    vc = float("nan")
+    vc = vs = float("nan")
+    m = np.isfinite(v) & np.isfinite(x)
     if pa.oscillating and t.size:
-        m = np.isfinite(v) & np.isfinite(x)
         vc = onset_velocity(t[m], x[m], v[m], pa.onset_x, window=1.0)
+    if x_max is not None and t.size:  # the speed when the (parent) tip reached the split point
+        vs = onset_velocity(t[m], x[m], v[m], x_max, window=1.0)
     d["v_c"] = vc
+    d["v_split"] = vs
     return pa, d
 
 

@@ -260,3 +260,17 @@ def test_eps_yy_ahead_of_a_fast_linear_crack_dips_below_the_grip_strain(tmp_path
         assert e[k] < 0.85 * strain, i
         assert e[0] > 2 * e[k]  # rising again towards the tip: non-monotonic
         assert e[-1] == pytest.approx(strain, rel=0.1)  # 0.94 of it at t = 19–20 (still recovering)
+
+
+def test_path_measurements_give_the_speed_at_the_split_point():
+    from dynfrac.analysis import path_measurements
+
+    t = np.linspace(0.0, 100.0, 1001)
+    v_true = 0.5 + 0.004 * t  # accelerating: v = 0.5 … 0.9
+    x = 10.0 + 0.5 * t + 0.002 * t**2
+    ts = {"t": t, "x_tip": x, "y_tip": np.zeros_like(t), "v": v_true}
+    t_s = 60.0
+    _, d = path_measurements(ts, split_x=10.0 + 0.5 * t_s + 0.002 * t_s**2)
+    assert d["v_split"] == pytest.approx(0.5 + 0.004 * t_s, abs=2e-3)
+    _, d = path_measurements(ts)
+    assert np.isnan(d["v_split"])

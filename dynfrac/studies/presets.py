@@ -207,6 +207,10 @@ def plot_vc_gdelta(ds, out_png) -> Path:
     x = _pick(keys, "model.g_delta") or keys[0]
     rest = [k for k in keys if k != x]
     fig, ax = plt.subplots(figsize=(6, 4.4))
+    # the velocity of the first instability: the oscillation onset v_c, else the speed at the split
+    if "v_split" in df:
+        vc = df["v_c"].to_numpy(dtype=float) if "v_c" in df else np.full(len(df), np.nan)
+        df = df.assign(v_c=np.where(np.isfinite(vc), vc, df["v_split"].to_numpy(dtype=float)))
     have_vc = "v_c" in df and np.isfinite(df["v_c"].to_numpy(dtype=float)).any()
     cats = set()
     for k, (label, sub) in enumerate(_groups(df, rest, ds)):

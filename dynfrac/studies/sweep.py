@@ -85,10 +85,11 @@ Results table
 ``results.csv`` columns: ``index``, ``point`` (directory name), the axis keys, the linked keys, then
 ``status`` (a run's status: finished, wall-clock-limit, interrupted, non-finite, runaway; or invalid,
 error, pending), ``reason``, ``steps``, ``t``, ``v_max``, ``d_over_H``, ``state`` (straight, oscillatory,
-tip-split, tip-split-after-oscillation), ``v_c``, ``wavelength`` (λ), ``amplitude`` (A), ``half_angle``
+tip-split, tip-split-after-oscillation), ``v_c`` (speed at the oscillation onset), ``v_split`` (speed
+when the tip reached the split point), ``wavelength`` (λ), ``amplitude`` (A), ``half_angle``
 (split half-angle, degrees), ``gamma`` (Γ/μξ from the dissipation, Γ0 + χ⁻¹v∫(∂_xφ)²dV, at the analysed
 snapshot), ``ell`` (ℓ/ξ), ``error``; the analysis columns come from ``summary["analysis"]`` (state;
-path.v_c, path.wavelength, path.amplitude; split.half_angle; gamma.Gamma_diss_snapshot; ell). Missing
+path.v_c, path.v_split, path.wavelength, path.amplitude; split.half_angle; gamma.Gamma_diss_snapshot; ell). Missing
 values are empty; floats are written in shortest round-trip form. The table depends only on the run
 directories, so it is identical whichever executor ran the points; wall times live in timings.csv.
 
@@ -139,13 +140,14 @@ TOP_LEVEL = ("sweep", "base", "axes", "linked", "preset")
 SWEEP_KEYS = ("name", "mode", "base", "description", "plot")
 
 #: Columns after the axis and linked keys, in order.
-RESULT_COLUMNS = ["status", "reason", "steps", "t", "v_max", "d_over_H", "state", "v_c", "wavelength",
+RESULT_COLUMNS = ["status", "reason", "steps", "t", "v_max", "d_over_H", "state", "v_c", "v_split", "wavelength",
                   "amplitude", "half_angle", "gamma", "ell", "error"]
 #: Table columns taken from summary["analysis"] (``dynfrac.analysis.analyze_run``): dotted paths into
 #: it, first match wins; then, as a fallback for other layouts, the bare names searched anywhere.
 ANALYSIS_KEYS: dict[str, tuple[str, ...]] = {
     "state": ("state", "crack_state"),
     "v_c": ("path.v_c", "v_c"),
+    "v_split": ("path.v_split", "v_split"),
     "wavelength": ("path.wavelength", "wavelength"),
     "amplitude": ("path.amplitude", "amplitude"),
     "half_angle": ("split.half_angle", "half_angle"),
