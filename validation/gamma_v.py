@@ -42,13 +42,15 @@ CASES = {
     "n": [("slow_kkl_noise", "kkl", 0.28, 1.1, 90.0, 1e-6), ("slow_modified_noise", "modified", 0.28, 1.1, 90.0, 1e-6)],
     "c": [("fast_kkl_b0.28", "kkl", 0.28, 1.5, 120.0, 1e-6), ("fast_modified_b0.28", "modified", 0.28, 1.5, 120.0, 1e-6),
           ("fast_kkl_b2.8", "kkl", 2.8, 3.0, 120.0, 1e-6), ("fast_modified_b2.8", "modified", 2.8, 1.7, 120.0, 1e-6)],
+    # β = 2.8 at moderate speed (0.3–0.6 c_s): lower loads, where Γ(v) = 𝒲 is reached early
+    "m": [("moderate_kkl_b2.8", "kkl", 2.8, 1.6, 90.0, 1e-6), ("moderate_kkl_b2.8_W2", "kkl", 2.8, 2.0, 90.0, 1e-6)],
 }
 
 
 def case_doc(degradation: str, beta: float, load: float, width: float, noise: float = 1e-6, max_time: float = 400.0,
              threads: int = 1, height: float = H, seed_half_length: float = A_SEED, every: int = 250) -> dict:
     """The configuration of one centred run (linear energy, e_c = 0.1, edge damping bands of 5ξ)."""
-    return {"model": {"energy": "linear", "degradation": degradation, "e_c": 0.1, "beta": beta},
+    return {"model": {"energy": "linear", "degradation": degradation, "e_c": 0.1, "beta": beta, "g_delta": 1e-3},
             "grid": {"height": height, "width": width},
             "loading": {"w_over_gamma0": load},
             "setup": {"kind": "centered", "crack_length": seed_half_length, "noise": noise, "seed": 0},
