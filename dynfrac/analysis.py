@@ -23,8 +23,9 @@ Contents of ``"analysis"``:
   (``diagnostics.oscillation.analyze_path``; for the centred crack the
   right-hand tip): oscillating, λ (wavelength), A (amplitude), onset_x,
   n_cycles, noise, threshold, x_range, and v_c = the speed when the tip first
-  reaches onset_x (``onset_velocity``, averaged over 1 ξ/c_s), v_split = the speed when it
-  reached the split point (null without a split). When the snapshot
+  reaches onset_x (``onset_velocity``, averaged over 1 ξ/c_s); v_split = the speed when it was
+  ``SPLIT_LEAD`` (5 ξ) short of the split point — the fork of the φ = ½ contours lies ~3 ξ past where
+  the tip starts to deviate and decelerate — and v_fork = the speed at the fork (both null without a split). When the snapshot
   shows a split, the path is analysed up to the split point (the parent path).
 - ``tip``: tip (x, y) located in the snapshot; ``rows``, t_end, x_tip_end, v_max, d_over_H_end.
 - ``split``: ``diagnostics.branches.split_info`` of the snapshot (for the
@@ -85,6 +86,9 @@ from .diagnostics.oscillation import analyze_path, onset_velocity
 from .diagnostics.state import classify
 from .diagnostics.tip import locate_tip
 from .io import CheckpointError, RunDirectory, atomic_write_json, list_checkpoints, read_checkpoint, read_timeseries
+
+#: ξ before the split point (fork) at which v_split is read
+SPLIT_LEAD = 5.0
 
 FIELD_NAMES = ("phi", "ux", "uy", "vx", "vy")
 SPEED_BIN = 0.05
@@ -278,10 +282,15 @@ def path_measurements(ts: dict, split_x: float = float("nan")):
     m = np.isfinite(v) & np.isfinite(x)
     if pa.oscillating and t.size:
         vc = onset_velocity(t[m], x[m], v[m], pa.onset_x, window=1.0)
-    if x_max is not None and t.size:  # the speed when the (parent) tip reached the split point
-        vs = onset_velocity(t[m], x[m], v[m], x_max, window=1.0)
+    vf = float("nan")
+    if x_max is not None and t.size:
+        # the fork of the φ = ½ contours lies ~3ξ past where the tip starts to deviate and slow down:
+        # v_split is the approach speed SPLIT_LEAD before the fork, v_fork the speed at the fork
+        vs = onset_velocity(t[m], x[m], v[m], x_max - SPLIT_LEAD, window=1.0)
+        vf = onset_velocity(t[m], x[m], v[m], x_max, window=1.0)
     d["v_c"] = vc
     d["v_split"] = vs
+    d["v_fork"] = vf
     return pa, d
 
 

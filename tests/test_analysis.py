@@ -269,8 +269,14 @@ def test_path_measurements_give_the_speed_at_the_split_point():
     v_true = 0.5 + 0.004 * t  # accelerating: v = 0.5 … 0.9
     x = 10.0 + 0.5 * t + 0.002 * t**2
     ts = {"t": t, "x_tip": x, "y_tip": np.zeros_like(t), "v": v_true}
+    from dynfrac.analysis import SPLIT_LEAD
+
     t_s = 60.0
-    _, d = path_measurements(ts, split_x=10.0 + 0.5 * t_s + 0.002 * t_s**2)
-    assert d["v_split"] == pytest.approx(0.5 + 0.004 * t_s, abs=2e-3)
+    x_s = 10.0 + 0.5 * t_s + 0.002 * t_s**2
+    _, d = path_measurements(ts, split_x=x_s)
+    assert d["v_fork"] == pytest.approx(0.5 + 0.004 * t_s, abs=2e-3)
+    t_lead = (-0.5 + np.sqrt(0.25 + 0.008 * (x_s - SPLIT_LEAD - 10.0))) / 0.004  # when x = x_s − SPLIT_LEAD
+    assert d["v_split"] == pytest.approx(0.5 + 0.004 * t_lead, abs=2e-3)
+    assert d["v_split"] < d["v_fork"]
     _, d = path_measurements(ts)
     assert np.isnan(d["v_split"])

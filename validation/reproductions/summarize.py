@@ -21,7 +21,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
 sys.path.insert(0, str(ROOT))
 
-SEQUENCES = ("kkl-sequence", "ell0-sequence", "vc-gdelta", "phase-diagram-coarse")
+SEQUENCES = ("kkl-sequence", "ell0-sequence", "ell0-high", "vc-gdelta", "phase-diagram-coarse")
 
 
 def _num(v):
@@ -47,14 +47,14 @@ def collect(sweep: Path) -> list[dict]:
             rows.append(row)
             continue
         s = json.loads(sj.read_text())
-        if "analysis" not in s or "v_split" not in (s["analysis"].get("path") or {}):
+        if "analysis" not in s or "v_fork" not in (s["analysis"].get("path") or {}):
             analyze_run(pdir, figures=True)
             s = json.loads(sj.read_text())
         a = s.get("analysis") or {}
         path, split = a.get("path") or {}, a.get("split") or {}
         row.update({"status": s.get("status"), "reason": s.get("reason"), "steps": s.get("step"),
                     "v_max": _num(s.get("v_max")), "d_over_H": _num(s.get("d_over_H")), "state": a.get("state"),
-                    "v_c": _num(path.get("v_c")), "v_split": _num(path.get("v_split")),
+                    "v_c": _num(path.get("v_c")), "v_split": _num(path.get("v_split")), "v_fork": _num(path.get("v_fork")),
                     "wavelength": _num(path.get("wavelength")), "amplitude": _num(path.get("amplitude")),
                     "half_angle": _num(split.get("half_angle")), "split_x": _num(split.get("split_x")),
                     "symmetric": split.get("symmetric"), "wall_s": _num(s.get("wall_seconds_total")),
@@ -63,7 +63,7 @@ def collect(sweep: Path) -> list[dict]:
     return rows
 
 
-def velocity_figure(sweep: Path, rows: list[dict], out_png: Path, label_key: str, title: str):
+def velocity_figure(runs: list[tuple[Path, dict]], out_png: Path, label_key: str, title: str):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -72,7 +72,7 @@ def velocity_figure(sweep: Path, rows: list[dict], out_png: Path, label_key: str
     from dynfrac.io import read_timeseries
 
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    for k, r in enumerate(rows):
+    for k, (sweep, r) in enumerate(runs):
         ts_path = sweep / "points" / r["point"] / "timeseries.csv"
         if not ts_path.is_file():
             continue
@@ -84,14 +84,15 @@ def velocity_figure(sweep: Path, rows: list[dict], out_png: Path, label_key: str
             x0 = ts["x_tip"][0]
             H = (ts["x_tip"][-1] - x0) / d[-1] if d[-1] else float("nan")
             ds = (r["split_x"] - x0) / H
-            ax.plot([ds], [r["v_split"]], "v", color=f"C{k}", ms=9, mec="k")
+            ax.plot([ds], [r["v_fork"]], "v", color=f"C{k}", ms=9, mec="k")
+            ax.plot([ds - 5.0 / H], [r["v_split"]], "o", color=f"C{k}", ms=5, mec="k")
     ax.set_xlabel("d/H")
     ax.set_ylabel("v/c_s")
     ax.set_ylim(0, 1.1)
     ax.axhline(1.0, color="k", lw=0.5)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
-    ax.set_title(title + "  (▼: tip-split)", fontsize=10)
+    ax.set_title(title + "  (▼: fork of the split, ●: v_split 5ξ before it)", fontsize=10)
     fig.tight_layout()
     fig.savefig(out_png, dpi=120)
     plt.close(fig)
@@ -113,11 +114,17 @@ def main(argv=None) -> int:
             print(name, {k: (round(v, 4) if isinstance(v, float) else v) for k, v in r.items() if k != "reason"})
         if (sweep / "figure.png").is_file():
             shutil.copyfile(sweep / "figure.png", HERE / f"{name}.png")
-        if name in ("kkl-sequence", "ell0-sequence"):
-            title = {"kkl-sequence": "KKL, neo-Hookean, H = 60ξ", "ell0-sequence": "ℓ = 0 modified, H = 60ξ"}[name]
-            velocity_figure(sweep, rows, HERE / f"{name}_velocity.png", "loading.w_over_gamma0", title)
+        if name == "kkl-sequence":
+            velocity_figure([(sweep, r) for r in rows], HERE / f"{name}_velocity.png", "loading.w_over_gamma0",
+                            "KKL, neo-Hookean, H = 60ξ")
+        if name in ("ell0-sequence", "ell0-high"):  # one figure for both l = 0 sweeps
+            runs = [(a.studies / nm, r) for nm in ("ell0-sequence", "ell0-high") for r in results.get(nm, [])
+                    if (a.studies / nm / "sweep.json").is_file()]
+            velocity_figure(runs, HERE / "ell0-sequence_velocity.png", "loading.w_over_gamma0",
+                            "ℓ = 0 modified, H = 60ξ")
         if name == "vc-gdelta":
-            velocity_figure(sweep, rows, HERE / f"{name}_velocity.png", "model.g_delta", "KKL, 𝒲/Γ0 = 4, H = 40ξ")
+            velocity_figure([(sweep, r) for r in rows], HERE / f"{name}_velocity.png", "model.g_delta",
+                            "KKL, 𝒲/Γ0 = 4, H = 40ξ")
         with open(HERE / f"{name}.csv", "w", newline="") as fh:
             cols = sorted({k for r in rows for k in r}, key=lambda c: (c not in ("point",), c))
             w = csv.DictWriter(fh, fieldnames=cols)
