@@ -39,7 +39,7 @@ V_TARGET, V_TOL = 0.87, 0.02
 
 
 def strip_doc(load=1.6, height=40.0, width=80.0, max_time=120.0, threads=1, degradation="modified") -> dict:
-    return {"model": {"energy": "linear", "degradation": degradation, "e_c": 0.1, "beta": 0.28},
+    return {"model": {"energy": "linear", "degradation": degradation, "e_c": 0.1, "beta": 0.28, "g_delta": 1e-3},
             "grid": {"height": height, "width": width},
             "loading": {"w_over_gamma0": load},
             "setup": {"kind": "strip", "noise": 1e-6, "seed": 0},
@@ -186,8 +186,10 @@ def main(argv=None) -> int:
     ap.add_argument("--g-over-gamma0", type=float, default=0.9,
                     help="G/Γ0 of the LEFM reference: Γ(0.87 c_s) of the modified set, validation/gamma_v.md")
     ap.add_argument("--runs", type=Path, default=RUNS)
+    ap.add_argument("--width", type=float, default=None, help="strip width W (default 2H)")
+    ap.add_argument("--tag", default="", help="suffix of the output files (eps_yy<TAG>.png, eps_yy<TAG>_results.json)")
     a = ap.parse_args(argv)
-    doc = strip_doc(a.load, a.height, 2.0 * a.height, a.max_time, a.threads)
+    doc = strip_doc(a.load, a.height, a.width or 2.0 * a.height, a.max_time, a.threads)
     out = a.runs / f"eps_yy_H{a.height:g}_W{a.load:g}"
     wall = run(doc, out)
     setup, params, ts, vc, grid, prof, info, skipped = measure(out)
@@ -219,10 +221,10 @@ def main(argv=None) -> int:
         print("LEFM + grip strain:", res["lefm_profile"])
         title = (f"linear energy (ℓ = 0), modified, β = 0.28, H = {setup.height:g}ξ, "
                  f"W/Γ0 = {a.load:g}; v = {v:.3f} c_s ({len(info)} snapshots)")
-        figure(grid, prof, mean, info, lefm, setup.strain, HERE / "eps_yy.png", title)
+        figure(grid, prof, mean, info, lefm, setup.strain, HERE / f"eps_yy{a.tag}.png", title)
     # the speed history, for the record
     res["v_history"] = {"t": ts["t"][::20], "v_c": vc[::20], "x_tip": ts["x_tip"][::20]}
-    atomic_write_json(HERE / "eps_yy_results.json", json_safe(res))
+    atomic_write_json(HERE / f"eps_yy{a.tag}_results.json", json_safe(res))
     return 0
 
 
