@@ -27,7 +27,8 @@ Contents of ``"analysis"``:
   ``SPLIT_LEAD`` (5 ξ) short of the split point — the fork of the φ = ½ contours lies ~3 ξ past where
   the tip starts to deviate and decelerate — and v_fork = the speed at the fork (both null without a split). When the snapshot
   shows a split, the path is analysed up to the split point (the parent path).
-- ``tip``: tip (x, y) located in the snapshot; ``rows``, t_end, x_tip_end, v_max, d_over_H_end.
+- ``tip``: tip (x, y) located in the snapshot; ``rows``, t_end, x_tip_end, v_max (after the first
+  ``simulation.TRANSIENT_TIME``, as the run's own v_max), d_over_H_end.
 - ``split``: ``diagnostics.branches.split_info`` of the snapshot (for the
   centred crack: of its right half, x ≥ x_centre): split, n_branches, split_x,
   split_y, half_angle, angles, symmetric, branch tips.
@@ -560,8 +561,11 @@ def analyze_run(run_dir, *, figures: bool = True) -> dict:
     if n:
         xt = np.asarray(ts["x_tip"], float)
         vv = np.asarray(ts["v"], float)
+        from .simulation import TRANSIENT_TIME
+
+        vm = np.where(np.asarray(ts["t"], float) > TRANSIENT_TIME, vv, np.nan)  # as the run's own v_max
         an["tip_series"] = {"t_end": _f(ts["t"][-1]), "x_tip_end": _f(xt[-1]), "y_tip_end": _f(ts["y_tip"][-1]),
-                            "v_end": _f(vv[-1]), "v_max": float(np.nanmax(vv)) if np.isfinite(vv).any() else None,
+                            "v_end": _f(vv[-1]), "v_max": float(np.nanmax(vm)) if np.isfinite(vm).any() else None,
                             "d_over_H_end": _f(ts["d_over_H"][-1]) if "d_over_H" in ts else None}
     snap = latest_snapshot(rd.path)
     meas = None

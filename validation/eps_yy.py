@@ -54,16 +54,21 @@ def run(doc: dict, out: Path, log=print):
 
     cfg = config_from_dict(doc)
     summ = out / "summary.json"
+    resume = False
     if summ.is_file():
         old = json.loads(summ.read_text())
         if old.get("config_hash") == config_hash(cfg) and old.get("status") == "finished":
-            log(f"reusing {out}")
-            return None
-    import shutil
+            if old.get("t", 0.0) >= cfg.run.max_time - 1e-9:
+                log(f"reusing {out}")
+                return None
+            resume = True  # the same run, to a later max_time: continue it from its last checkpoint
+            log(f"extending {out} from t = {old.get('t'):.4g} to {cfg.run.max_time:g}")
+    if not resume:
+        import shutil
 
-    shutil.rmtree(out, ignore_errors=True)
+        shutil.rmtree(out, ignore_errors=True)
     t0 = time.perf_counter()
-    Simulation(cfg, out, log=lambda m: None).run()
+    Simulation(cfg, out, log=lambda m: None, resume=resume).run()
     wall = time.perf_counter() - t0
     log(f"ran in {wall:.0f} s")
     return wall

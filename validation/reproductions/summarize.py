@@ -14,6 +14,7 @@ import csv
 import json
 import math
 import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -112,6 +113,11 @@ def main(argv=None) -> int:
         results[name] = rows
         for r in rows:
             print(name, {k: (round(v, 4) if isinstance(v, float) else v) for k, v in r.items() if k != "reason"})
+        if all(r.get("status") not in (None, "pending") for r in rows) and (HERE / f"{name}.toml").is_file():
+            # every point done: rerun the sweep (it skips finished points) so that its results.csv and
+            # figure.png are rebuilt from the re-analysed summaries
+            subprocess.run([sys.executable, "-m", "dynfrac", "sweep", str(HERE / f"{name}.toml"), "--out", str(sweep),
+                            "--workers", "1"], check=False, stdout=subprocess.DEVNULL)
         if (sweep / "figure.png").is_file():
             shutil.copyfile(sweep / "figure.png", HERE / f"{name}.png")
         if name == "kkl-sequence":
