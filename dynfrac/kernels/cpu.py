@@ -233,7 +233,8 @@ def _phi_row(degr_fn, kin_fn, phi0, r, sc, el, eu, vs, rv, dst, rd, sgl, sg2, si
         vy = np.float64(vs[_VY + rv, i])
         G = kappa * lap - dg0 * e_node - dw0 * e_c + 0.5 * df0 * (vx * vx + vy * vy)
         pn = p + chidt * G
-        dst[rd, i] = p if pn > p else pn
+        pn = p if pn > p else pn  # irreversibility
+        dst[rd, i] = pn if pn > 0.0 else 0.0  # and φ ≥ 0 (see reference.py)
         g, dg, w, dw = degr_fn(np.float64(dst[rd, i]))
         f, df = kin_fn(g, dg, g_delta)
         fi = 1.0 / f

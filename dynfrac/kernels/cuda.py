@@ -225,6 +225,8 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
                 pn = p + chidt * G
                 if pn > p:
                     pn = p
+                if pn < 0.0:  # φ ≥ 0 (see reference.py)
+                    pn = 0.0
                 sP1[r, c] = f64(store(pn))
             else:  # held rows/columns keep φ_n; mirrored columns are fixed up in stage 4
                 sP1[r, c] = p

@@ -125,7 +125,9 @@ class ReferenceStepper:
         f0, df0 = self.kin(g0, dg0, c.g_delta)
         G = c.kappa * laplacian(phi0, h) - dg0 * e_node - dw0 * c.e_c + 0.5 * df0 * (vx[I] ** 2 + vy[I] ** 2)
         phi1 = phi0.copy()
-        phi1[I] = np.minimum(phi0[I] + c.chi * dt * G, phi0[I])
+        # … and φ ≥ 0: an explicit step can overshoot below 0 where e is large (seen in a split crack's wake
+        # at g_δ ≥ 0.1), and g(φ < 0) < 0 is a negative stiffness that blows up in a few steps
+        phi1[I] = np.maximum(np.minimum(phi0[I] + c.chi * dt * G, phi0[I]), 0.0)
         _columns(phi1, phi0, self.boundaries)
         phi1 = phi1.astype(dtype).astype(np.float64)  # stored precision
         dphi = phi1[I] - phi0[I]

@@ -119,3 +119,29 @@ def test_cpu_block_count_is_bitwise_invisible(bcs):
             np.testing.assert_array_equal(getattr(runs[nb], k), getattr(runs[1], k), err_msg=f"{k}, nblocks={nb}")
         # the dissipation is a sum of per-block partial sums: equal up to summation order
         assert runs[nb].dissipated == pytest.approx(runs[1].dissipated, rel=1e-13)
+
+
+@pytest.mark.parametrize("backend", ["reference", "cpu"])
+def test_phase_field_never_overshoots_below_zero(backend):
+    """A nearly broken band (φ = 0.02) carrying a huge strain: forward Euler alone would take φ below 0
+    in one step (χΔt g′(φ)e ≫ φ), and g(φ < 0) < 0 is a negative stiffness (a blow-up seen in a split
+    crack's wake at g_δ = 0.1). φ must stop at 0, the state stay finite, and the backends agree."""
+    params = ModelParameters(energy="linear", degradation="kkl", kinetic="g_delta", g_delta=0.1)
+    s = State.zeros(GRID)
+    j0 = GRID.ny // 2
+    s.phi[...] = 1.0
+    s.phi[j0 - 1:j0 + 2, :] = 0.02
+    y = (np.arange(GRID.ny)[:, None] - j0) * GRID.spacing * np.ones((1, GRID.nx))
+    s.uy[...] = np.where(y > 0, 2.5, np.where(y < 0, -2.5, 0.0)) + 0.01 * y  # opening 5ξ across 2 cells
+    chi_dt = params.chi * DT
+    dg = 12 * 0.02**2 - 12 * 0.02**3
+    assert chi_dt * dg * 2 * (2.5 / GRID.spacing) ** 2 > 0.02  # the unclamped step would overshoot
+    ref = s.copy()
+    make_stepper("reference", params, GRID, DT, Boundaries("mirror", "mirror")).step(ref, 3)
+    st = s.copy()
+    make_stepper(backend, params, GRID, DT, Boundaries("mirror", "mirror")).step(st, 3)
+    assert st.phi.min() == 0.0 and (st.phi[j0, 1:-1] == 0.0).all()
+    assert st.is_finite()
+    for k in FIELDS:
+        a, b = getattr(st, k), getattr(ref, k)
+        assert np.max(np.abs(a - b)) <= TOL64 * max(1.0, np.max(np.abs(b))), k
