@@ -5,7 +5,10 @@ Policy (docs/RELIABILITY.md): ``--resume`` after such a stop restarts from the l
 checkpoint; the computation being deterministic, an unchanged configuration stops again at the
 same step (it never continues past a non-finite state); a changed one needs ``--force``.
 
-- A real blow-up: kinetic 'one' under a huge load (𝒲/Γ0 = 200) goes non-finite in the first tick.
+- A real blow-up: kinetic 'one', β = 28 (so that the elastic CFL limit binds), Δt = 0.15 (0.87 × the
+  limit computed for the unstrained material) under 𝒲/Γ0 = 50: the strained, breaking strip is stiffer than
+  the limit assumes and goes non-finite in the first tick (400 steps). (Until φ was clamped at 0, kinetic
+  'one' at 𝒲/Γ0 = 200 and the default Δt did; that no longer blows up.)
 - An injected one, mid-run: the ``nan-at-step`` fault puts a NaN into v_x at the centre node; the
   run directory left behind is a correct prefix of the uninterrupted run, and resuming without the
   fault ends bit for bit equal to it — the good checkpoint was kept and not polluted.
@@ -30,12 +33,12 @@ def stop_line(stderr: str):
     return m.group(1), int(m.group(2)), float(m.group(3)), int(m.group(4)), int(m.group(5))
 
 
-def check_stop(r, run, step):
+def check_stop(r, run, step, dt=8e-4):
     assert r.returncode == 3, r.stderr
     assert_no_traceback(r.stderr)
     assert not error_lines(r.stderr)
     field, s, t, j, i = stop_line(r.stderr)
-    assert s == step and abs(t - step * 8e-4) < 1e-9
+    assert s == step and abs(t - step * dt) < 1e-9
     with np.load(run / "diagnostic_snapshot.npz") as z:
         assert int(z["step"]) == step and not np.isfinite(z[field][j, i])
         assert np.isfinite(z[field]).sum() < z[field].size  # the bad state itself, for a post-mortem
@@ -45,15 +48,16 @@ def check_stop(r, run, step):
 def real_blow_up_stops_and_resume_stops_again(tmp_path):
     tmp_path.mkdir()
     run = tmp_path / "run"
-    blow = ("--set", "model.kinetic=one", "--set", "loading.w_over_gamma0=200.0")
+    blow = ("--set", "model.kinetic=one", "--set", "model.beta=28", "--set", "time.dt=0.15",
+            "--set", "loading.w_over_gamma0=50.0", "--set", "output.timeseries_every=400")
     r = dynfrac("run", STRIP, "--out", run, *blow)
-    check_stop(r, run, 100)
+    check_stop(r, run, 400, dt=0.15)
     (ck,) = list_checkpoints(run / "checkpoints")  # the initial state only: the bad one was not saved
     good = ck[1].read_bytes()
     state, _ = read_checkpoint(ck[1])
     assert state.step == 0 and all(np.isfinite(a).all() for a in state.arrays().values())
     r = dynfrac("run", "--resume", run)  # unchanged configuration: the same stop, nothing overwritten
-    check_stop(r, run, 100)
+    check_stop(r, run, 400, dt=0.15)
     assert [c[0] for c in list_checkpoints(run / "checkpoints")] == [0] and ck[1].read_bytes() == good
     count("non-finite stops", 2)
 
