@@ -223,6 +223,7 @@ def snapshot_measurements(arrays: dict, x0: float, setup, params, v: float) -> d
     ny, nx = phi.shape
     tip = locate_tip(phi, h, x0, y0)
     out: dict = {"tip": {"x": tip.x, "y": tip.y, "found": bool(tip.found)}}
+    centered = getattr(setup, "name", "") == "centered"
     try:
         si = snapshot_split(phi, setup, x0)
         out["split_obj"] = si
@@ -262,7 +263,7 @@ def snapshot_measurements(arrays: dict, x0: float, setup, params, v: float) -> d
     out["Gamma_diss_snapshot"] = float("nan")
     if np.isfinite(v) and v > 0 and tip.found:
         x_lo = tip.x - DISS_WINDOW * H
-        seed_end = (setup.seed_end if getattr(setup, "name", "") == "centered" else
+        seed_end = (setup.seed_end if centered else
                     getattr(setup, "crack_length", -np.inf) + 2.0 * getattr(setup, "crack_width", 0.0))
         if x_lo >= seed_end:
             region = (x_lo, tip.x + DISS_WINDOW * H, -np.inf, np.inf)
@@ -279,11 +280,10 @@ def path_measurements(ts: dict, split_x: float = float("nan")):
     d = pa.as_dict()
     t = np.asarray(ts.get("t", []), dtype=float)
     v = np.asarray(ts.get("v", []), dtype=float)
-    vc = vs = float("nan")
+    vc = vs = vf = float("nan")
     m = np.isfinite(v) & np.isfinite(x)
     if pa.oscillating and t.size:
         vc = onset_velocity(t[m], x[m], v[m], pa.onset_x, window=1.0)
-    vf = float("nan")
     if x_max is not None and t.size:
         # the fork of the φ = ½ contours lies ~3ξ past where the tip starts to deviate and slow down:
         # v_split is the approach speed SPLIT_LEAD before the fork, v_fork the speed at the fork

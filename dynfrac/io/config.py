@@ -349,8 +349,9 @@ class RunSection(_Section):
     )
     stop_after_split: float | None = _f(
         None,
-        "Stop once the crack has tip-split and its leading branch tip is this far past the split point "
-        "(checked every 1 ξ/c_s; ≥ 30 lets the analysis fit the branch angle over 5–30 ξ; omit = never).",
+        "Stop once the crack has tip-split, its leading branch tip is this far past the split point and the "
+        "next one at least half as far (checked every 1 ξ/c_s; ≥ 30 lets the analysis fit the branch angle over "
+        "5–30 ξ; omit = never).",
         units="ξ",
         gt=0.0,
     )
