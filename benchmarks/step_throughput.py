@@ -1,6 +1,6 @@
 """Step throughput of the ``reference`` (NumPy) and ``cpu`` (Numba) steppers.
 
-    python benchmarks/step_throughput.py [--quick] [--no-write] [--threads N]
+    python benchmarks/step_throughput.py [--quick] [--no-write] [--threads N] [--bandwidth-only]
 
 Measures, in one run:
 
@@ -16,12 +16,25 @@ Measures, in one run:
   within one run). The cpu stepper is timed with ``step(state, 20)`` on
   Numba's threads and again on one thread (per-core efficiency, which a busy
   machine disturbs less), the reference with a few single steps;
-* the machine's copy bandwidth: bytes read + written per second by
-  ``np.copyto`` (one thread) and by a parallel Numba copy loop, on arrays
-  of 4 × the last-level cache (at most 2 GiB; 512 MiB with ``--quick``),
-  best of several (the larger of the two is the bandwidth used below);
+* the machine's copy bandwidth, counted as bytes read + bytes written per
+  second (a copy of N bytes counts 2N; the write-allocate reads of the
+  destination are not counted, as they are not in the floor below either),
+  by a parallel Numba ``prange`` copy loop (one contiguous chunk per thread,
+  ordinary stores), by the same partition with each chunk copied by libc
+  ``memcpy`` (non-temporal stores on large blocks) and by ``np.copyto`` (one
+  thread), on two float64 arrays of 4 × the last-level cache each, at least
+  1 GiB and at most 4 GiB (1 GiB with ``--quick``).
+  The arrays are allocated uninitialised and first touched by a ``prange``
+  fill with the copy's own partition, so each thread copies pages it mapped
+  itself; best of 10 (5 with ``--quick``), repeats interleaved; the largest
+  of the three is the bandwidth used below. (Before 2026-12-17 the arrays
+  were at most 2 GiB / 512 MiB, first touched by the main thread, and only
+  the loop and ``np.copyto`` were timed: that under-measured the bandwidth.)
+  ``--bandwidth-only`` measures just this and the floor;
 * the bandwidth floor: 7 fields (φ, u_x, u_y, v_x, v_y, a_x, a_y) read and
-  written once per step is 14 × itemsize bytes per node-step, and the
+  written once per step is 14 × itemsize bytes read + written per
+  node-step (112 B in float64), so the floor is bandwidth / 112 B
+  node-steps/s (same read + written convention on both sides), and the
   fraction of it reached = node-steps/s × floor bytes / bandwidth;
 * the cpu stepper's speed-up over the reference;
 * peak memory per node: the state plus everything the stepper allocates
@@ -57,6 +70,9 @@ DT = 8e-4
 SPACING = 0.2
 STRAIN = 0.02
 CPU_STEPS = 20  # steps per CpuStepper.step call
+MIN_COPY_BYTES = 1 << 30  # per array: well beyond any last-level cache (and the kernel's working set)
+MAX_COPY_BYTES = 4 << 30
+COPY_REPEATS, COPY_REPEATS_QUICK = 10, 5
 RESULTS = Path(__file__).with_name("RESULTS.md")
 BEGIN, END = "<!-- step_throughput:begin -->", "<!-- step_throughput:end -->"
 
@@ -117,32 +133,89 @@ def last_level_cache_bytes() -> int:
 
 
 @numba.njit(parallel=True, nogil=True)
+def _parallel_fill(a, value, nchunks):
+    """a[:] = value, chunk c of ``nchunks`` contiguous chunks by prange iteration c (first touch)."""
+    n = a.size
+    for c in numba.prange(nchunks):
+        for k in range(c * n // nchunks, (c + 1) * n // nchunks):
+            a[k] = value
+
+
+@numba.njit(parallel=True, nogil=True)
 def _parallel_copy(dst, src, nchunks):
+    """dst[:] = src[:] with the same partition as ``_parallel_fill`` (ordinary vector stores)."""
     n = src.size
     for c in numba.prange(nchunks):
         for k in range(c * n // nchunks, (c + 1) * n // nchunks):
             dst[k] = src[k]
 
 
+def _libc_memcpy():
+    try:
+        import ctypes
+
+        fn = ctypes.CDLL(None).memcpy
+        fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t]
+        fn.restype = ctypes.c_void_p
+        return fn
+    except (OSError, AttributeError):  # no C library to call (e.g. Windows): skip that variant
+        return None
+
+
+_memcpy = _libc_memcpy()
+_parallel_memcpy = None
+if _memcpy is not None:
+    @numba.njit(parallel=True, nogil=True)
+    def _parallel_memcpy(dst, src, nchunks):
+        """The same partition, each chunk copied by the C library's memcpy (which uses non-temporal
+        stores on large blocks: no write-allocate reads of dst)."""
+        n = src.size
+        d = dst.ctypes.data
+        s = src.ctypes.data
+        isz = src.itemsize
+        for c in numba.prange(nchunks):
+            lo = c * n // nchunks
+            hi = (c + 1) * n // nchunks
+            _memcpy(d + lo * isz, s + lo * isz, (hi - lo) * isz)
+
+
 def copy_bandwidth(nbytes: int, repeats: int) -> dict[str, float]:
-    """Best bytes read + written per second of np.copyto and of a parallel copy."""
+    """Best bytes read + written per second (2 × array bytes per copy) of three copies of one
+    float64 array of ``nbytes`` into another: a Numba ``prange`` loop (ordinary stores), the same
+    partition with each chunk copied by libc ``memcpy``, and ``np.copyto`` (one thread).
+
+    The arrays are allocated uninitialised and first touched inside a ``prange`` loop with the
+    same partition as the copies (one contiguous chunk per Numba thread), so that each thread's
+    pages are mapped by that thread (its NUMA node, no page faults in the timed copies). The
+    repeats of the variants are interleaved, so a burst of load elsewhere hits them alike.
+    """
     n = nbytes // 8
-    src = np.ones(n)
-    dst = np.zeros(n)
-    out = {}
-    chunks = 16 * numba.get_num_threads()
-    _parallel_copy(dst[:1024], src[:1024], 4)
-    for name, fn in (("np.copyto", lambda: np.copyto(dst, src)),
-                     ("parallel", lambda: _parallel_copy(dst, src, chunks))):
+    chunks = numba.get_num_threads()
+    w_src, w_dst = np.empty(1024), np.empty(1024)  # compile on small arrays
+    _parallel_fill(w_src, 1.0, 4)
+    _parallel_copy(w_dst, w_src, 4)
+    if _parallel_memcpy is not None:
+        _parallel_memcpy(w_dst, w_src, 4)
+    src = np.empty(n)
+    dst = np.empty(n)
+    _parallel_fill(src, 1.0, chunks)
+    _parallel_fill(dst, 0.0, chunks)
+    fns = {"prange loop": lambda: _parallel_copy(dst, src, chunks)}
+    if _parallel_memcpy is not None:
+        fns["prange memcpy"] = lambda: _parallel_memcpy(dst, src, chunks)
+    fns["np.copyto (1 thread)"] = lambda: np.copyto(dst, src)
+    best = dict.fromkeys(fns, float("inf"))
+    for fn in fns.values():
         fn()
-        best = float("inf")
-        for _ in range(repeats):
+    for _ in range(repeats):
+        for name, fn in fns.items():
             t = time.perf_counter()
             fn()
-            best = min(best, time.perf_counter() - t)
-        out[name] = 2.0 * src.nbytes / best
+            best[name] = min(best[name], time.perf_counter() - t)
+    if not (dst[0] == 1.0 and dst[n // 2] == 1.0 and dst[-1] == 1.0):
+        raise RuntimeError("copy benchmark: wrong result")
     del src, dst
-    return out
+    return {name: 2.0 * n * 8 / t for name, t in best.items()}
 
 
 # --- timing -----------------------------------------------------------------------
@@ -172,6 +245,28 @@ def peak_bytes(make, s: State, steps: int) -> int:
     return state_bytes + peak
 
 
+def copy_size(quick: bool) -> tuple[int, int]:
+    """(bytes per array, last-level cache bytes): 4 × the LLC, at least 1 GiB, at most 4 GiB (1 GiB quick)."""
+    llc = last_level_cache_bytes()
+    if quick:
+        return MIN_COPY_BYTES, llc
+    return int(min(max(4 * llc, MIN_COPY_BYTES), MAX_COPY_BYTES)), llc
+
+
+def measure_bandwidth(quick: bool, info: dict) -> float:
+    """Copy bandwidth (read + written bytes/s) into ``info``; returns the larger of the two copies."""
+    copy_bytes, llc = copy_size(quick)
+    repeats = COPY_REPEATS_QUICK if quick else COPY_REPEATS
+    bw = copy_bandwidth(copy_bytes, repeats)
+    info["copy_bytes"], info["llc"], info["bw"], info["copy_repeats"] = copy_bytes, llc, bw, repeats
+    bandwidth = max(bw.values())
+    print(f"copy bandwidth, bytes read + written per second ({copy_bytes / 2**20:.0f} MiB arrays, best of "
+          f"{repeats}): " + ", ".join(f"{k} {v / 1e9:.1f} GB/s" for k, v in bw.items())
+          + f" -> floor {bandwidth / 112:.3g} node-steps/s (float64, 112 B/node-step), "
+          f"{bandwidth / 56:.3g} (float32, 56 B)", flush=True)
+    return bandwidth
+
+
 def run(quick: bool) -> dict:
     sizes = (512, 1024)
     energies = ("neo-hookean", "linear")
@@ -188,15 +283,7 @@ def run(quick: bool) -> dict:
         "load": os.getloadavg() if hasattr(os, "getloadavg") else None,
         "quick": quick,
     }
-    llc = last_level_cache_bytes()
-    copy_bytes = int(min(max(4 * llc, 256 << 20), (512 << 20) if quick else (2 << 30)))
-    bw = copy_bandwidth(copy_bytes, 3 if quick else 5)
-    info["copy_bytes"] = copy_bytes
-    info["llc"] = llc
-    info["bw"] = bw
-    bandwidth = max(bw.values())
-    print(f"copy bandwidth ({copy_bytes / 2**20:.0f} MiB arrays): "
-          + ", ".join(f"{k} {v / 1e9:.1f} GB/s" for k, v in bw.items()), flush=True)
+    bandwidth = measure_bandwidth(quick, info)
 
     rows = []
     for energy in energies:
@@ -261,12 +348,13 @@ def markdown(result: dict) -> str:
         f"- load average at start / end: "
         + (f"{load[0]:.2f} / {info['load_end'][0]:.2f}" if load else "n/a")
         + " (a shared machine: compare ratios within this table)",
-        f"- copy bandwidth (read + written, {info['copy_bytes'] / 2**20:.0f} MiB arrays, last-level cache "
-        f"{info['llc'] / 2**20:.0f} MiB): "
+        f"- copy bandwidth, counted as bytes read + bytes written per second (2 × array size per copy; "
+        f"two {info['copy_bytes'] / 2**20:.0f} MiB float64 arrays, last-level cache {info['llc'] / 2**20:.0f} MiB, "
+        f"first touched in a `prange` loop with the copy's partition, best of {info['copy_repeats']}): "
         + ", ".join(f"{k} {v / 1e9:.1f} GB/s" for k, v in info["bw"].items())
         + f"; **{bw / 1e9:.1f} GB/s** used for the floor",
-        f"- floor: 14 × itemsize bytes per node-step (7 fields read + written once): 112 B (float64), "
-        f"56 B (float32) → {bw / 112:.2e} resp. {bw / 56:.2e} node-steps/s",
+        f"- floor: 14 × itemsize bytes read + written per node-step (7 fields read and written once): "
+        f"112 B (float64), 56 B (float32) → bandwidth / bytes = {bw / 112:.2e} resp. {bw / 56:.2e} node-steps/s",
         f"- cpu timed as `step(state, {CPU_STEPS})`, best of several calls (also on 1 Numba thread); "
         "reference: best single step",
         f"- physics: {PHYSICS} (g_δ = {info['g_delta']:g}); state: {STATE}",
@@ -304,12 +392,20 @@ def write_results(text: str, path: Path = RESULTS) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--quick", action="store_true", help="fewer repeats, smaller bandwidth arrays")
+    ap.add_argument("--quick", action="store_true", help="fewer repeats, 1 GiB bandwidth arrays")
     ap.add_argument("--no-write", action="store_true", help=f"do not update {RESULTS.name}")
     ap.add_argument("--threads", type=int, default=None, help="Numba threads (default: Numba's)")
+    ap.add_argument("--bandwidth-only", action="store_true",
+                    help="measure the copy bandwidth and the floor only (prints; never writes)")
     args = ap.parse_args(argv)
     if args.threads:
         numba.set_num_threads(args.threads)
+    if args.bandwidth_only:
+        info = {"load": os.getloadavg() if hasattr(os, "getloadavg") else None}
+        print(f"Numba threads: {numba.get_num_threads()}; load average {info['load'][0]:.2f}")
+        measure_bandwidth(args.quick, info)
+        print(f"threading layer: {numba.threading_layer()}; load average at end {os.getloadavg()[0]:.2f}")
+        return 0
     result = run(args.quick)
     text = markdown(result)
     print()

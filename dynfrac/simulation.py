@@ -226,6 +226,7 @@ class Simulation:
         self.setup = build_setup(config)
         self.grid = self.setup.grid
         self.dt = config.time.dt
+        self._binding = config.time_step_report()["binding"].replace("_", "-") + " limit"
         self.dtype = np.dtype(config.run.dtype)
         self.every = config.output.timeseries_every
         self.resume, self.force = resume, force
@@ -386,7 +387,8 @@ class Simulation:
                     fw.append(state, state.step * self.dt, state.step, state.extra["x0"])
                 self._checkpoint(state)
         stepper = make_stepper(self.backend, self.params, self.grid, self.dt, self.setup.boundaries,
-                               self.setup.damping_profile(state.extra["x0"], state.extra["x_tip"]))
+                               self.setup.damping_profile(state.extra["x0"], state.extra["x_tip"]),
+                               phi_substeps=cfg.time.phi_substeps, check_stability=False)
         ck_every = max(self.every, int(math.ceil(cfg.output.checkpoint_every / self.every)) * self.every)
         wall0 = _time.perf_counter()
         wall_prev = state.extra.get("wall", 0.0)
@@ -522,7 +524,8 @@ class Simulation:
         d = row["d_over_H"]
         bar.n = max(0.0, min(d, bar.total)) if np.isfinite(d) else bar.n
         rate = n / dt_wall if dt_wall > 0 else float("nan")
-        bar.set_postfix_str(f"t={row['t']:.1f} v/c_s={row['v']:.3f} y_tip={row['y_tip']:+.2f} {rate:,.0f} steps/s",
+        bar.set_postfix_str(f"t={row['t']:.1f} v/c_s={row['v']:.3f} y_tip={row['y_tip']:+.2f} {rate:,.0f} steps/s "
+                            f"dt={self.dt:.3g}×{self.cfg.time.phi_substeps}φ ({self._binding})",
                             refresh=False)
         bar.refresh()
 
@@ -543,6 +546,7 @@ class Simulation:
             "setup": self.setup.describe(),
             "model": self.params.as_dict(),
             "relaxation": self.relax_report,
+            "time_step": self.cfg.time_step_report(),
             "backend": self.backend,
             "dtype": str(self.dtype),
             "config_hash": self.hash,

@@ -274,13 +274,35 @@ class TimeSection(_Section):
 
     section: ClassVar[str] = "time"
 
-    dt: float = _f(
-        8e-4,
-        "Time step Δt; must be ≤ 0.9 × the smallest explicit stability limit (elastic CFL, "
-        "phase-field diffusion, light mass), checked at load time.",
+    dt: float | Literal["auto"] = _f(
+        "auto",
+        "Time step Δt, or \"auto\": 0.9 × the smaller mechanical limit (elastic CFL of the intact lattice, "
+        "unstrained and at the grips' strain; light mass of a broken node on its own stiffness), validated in "
+        "validation/time_step.md. A number must be ≤ 0.9 × every limit (diffusion: of Δt/time.phi_substeps); "
+        "checked at load time. The paper's scheme is 8e-4 with phi_substeps = 1.",
         units="ξ/c_s",
-        gt=0.0,
+        default_text="auto",
     )
+    phi_substeps: int | Literal["auto"] = _f(
+        "auto",
+        "Forward-Euler φ sub-steps per step on the damaged rows (u, v frozen), so that Δt is not bound by the "
+        "phase-field diffusion limit βΔ²/4; \"auto\": the fewest with Δt/k ≤ 0.9 × that limit.",
+        default_text="auto",
+    )
+
+    @field_validator("dt")
+    @classmethod
+    def _dt_positive(cls, v):
+        if v != "auto" and not (isinstance(v, float) and v > 0.0):
+            raise PydanticCustomError("dt", 'must be > 0 or "auto", got {v}', {"v": repr(v)})
+        return v
+
+    @field_validator("phi_substeps")
+    @classmethod
+    def _substeps_range(cls, v):
+        if v != "auto" and not (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 1000):
+            raise PydanticCustomError("substeps", 'must be an integer in [1, 1000] or "auto", got {v}', {"v": repr(v)})
+        return v
 
 
 class SetupSection(_Section):
@@ -517,7 +539,7 @@ class Config(BaseModel):
 
         try:
             params = self.model_params()
-            params.check_time_step(self.time.dt, g.spacing)
+            params.stability_limits(g.spacing)
         except ParameterError as e:
             raise ConfigError(e.field, str(e).split(": ", 1)[-1]) from None
         except (ArithmeticError, ValueError) as e:  # e.g. e_c·β underflowing to 0
@@ -541,7 +563,39 @@ class Config(BaseModel):
                 raise ConfigError(e.field, str(e).split(": ", 1)[-1] + f", got {ld.w_over_gamma0!r}") from None
             except (ValueError, ArithmeticError) as e:  # root search failure
                 raise ConfigError("loading.w_over_gamma0", f"cannot find δ_y for this load ({e}), got {ld.w_over_gamma0!r}") from None
+        self._resolve_time_step(params)
         return self
+
+    def _resolve_time_step(self, params) -> None:
+        """Fill in time.dt and time.phi_substeps where "auto", then check them against the limits."""
+        from dynfrac.model.parameters import ParameterError
+        from dynfrac.model.stability import substeps_for
+
+        t, sp = self.time, self.grid.spacing
+        try:
+            strain = self.far_field_strain()
+            if t.dt == "auto":
+                t._set("dt", params.auto_time_step(sp, strain)[0])
+            if t.phi_substeps == "auto":
+                t._set("phi_substeps", substeps_for(t.dt, params.stability_limits(sp).diffusion))
+            params.check_time_step(t.dt, sp, strain=strain, phi_substeps=t.phi_substeps)
+        except ParameterError as e:
+            raise ConfigError(e.field, str(e).split(": ", 1)[-1]) from None
+        except (ArithmeticError, ValueError) as e:
+            raise ConfigError("time.dt", f"cannot compute the stability limits ({type(e).__name__}: {e})") from None
+
+    def far_field_strain(self) -> float:
+        """The grips' uniaxial strain 2δ_y/H (the strained stability limits use it)."""
+        return 2.0 * self.delta_y() / self.grid.height
+
+    def time_step_report(self) -> dict:
+        """Δt, φ sub-steps, every limit, the binding one and Δt as a fraction of it (for summary.json)."""
+        lim = self.model_params().stability_limits(self.grid.spacing, self.far_field_strain(), self.time.phi_substeps)
+        src = getattr(self, "_source", None) or {}
+        given = (src.get("time") or {}).get("dt", "auto") if isinstance(src, Mapping) else "auto"
+        return {"dt": self.time.dt, "phi_substeps": self.time.phi_substeps,
+                "rule": "auto" if given == "auto" else "given", **lim.as_dict(),
+                "fraction_of_limit": self.time.dt / lim.dt_max}
 
     # --- derived ------------------------------------------------------------
     def model_params(self):

@@ -75,9 +75,9 @@ _G1, _IF1 = 0, 2
 _E, _Q, _GE1, _GE2 = 4, 6, 18, 20
 # node rows of φ_{c+1} (ring of 2): g, 1/f, (f(φ_{c+1}) − f(φ_c))/(Δt f(φ_{c+1}))
 _G2, _IF2, _RF = 22, 24, 26
-# node row: η∇²v_c (x, y)
-_LX, _LY = 28, 29
-_NR = 30
+# node row: η∇²v_c (x, y); the φ rate G of the row just updated (for the dissipation G·Δφ)
+_LX, _LY, _GR = 28, 29, 30
+_NR = 31
 # --- per-block scratch rows (``scratch_s``, in the state's precision) ----------
 # φ_{c+1} of a halo row; complete v_c (rings of 3)
 _PH, _VX, _VY = 0, 1, 4
@@ -216,12 +216,15 @@ def _damping_span(vs, rl, rc, ru, etas, a, b, sc, sl):
 
 @numba.njit(**_HELP)
 def _phi_row(degr_fn, kin_fn, phi0, r, sc, el, eu, vs, rv, dst, rd, sgl, sg2, sif2, srf, sge, left, right,
-             kappa, chidt, e_c, g_delta, ih2, idt, inv):
+             kappa, chidt, e_c, g_delta, ih2, idt, inv, ja, jb, sub):
     """φ_{c+1} on node row r → dst[rd] (stored precision), and g, 1/f, rate/f of it → sc rows;
-    also g_e/(2Δ) of element row r−1 → sc[sge] (node row r−1's g in sc[sgl])."""
+    also g_e/(2Δ) of element row r−1 → sc[sge] (node row r−1's g in sc[sgl]) and the rate G → sc[_GR].
+    Rows of the sub-stepped band [ja, jb) take φ_{c+1} from ``sub`` (row r − ja + 1, see ``_phi_substep``)."""
     nx = phi0.shape[1]
     ginv = 0.25 * inv
     gprev = 0.0
+    inband = r >= ja and r < jb
+    rb = r - ja + 1 if inband else 0
     for i in range(1, nx - 1):
         p = np.float64(phi0[r, i])
         g0, dg0, w0, dw0 = degr_fn(p)
@@ -234,7 +237,9 @@ def _phi_row(degr_fn, kin_fn, phi0, r, sc, el, eu, vs, rv, dst, rd, sgl, sg2, si
         G = kappa * lap - dg0 * e_node - dw0 * e_c + 0.5 * df0 * (vx * vx + vy * vy)
         pn = p + chidt * G
         pn = p if pn > p else pn  # irreversibility
-        dst[rd, i] = pn if pn > 0.0 else 0.0  # and φ ≥ 0 (see reference.py)
+        pn = pn if pn > 0.0 else 0.0  # and φ ≥ 0 (see reference.py)
+        dst[rd, i] = sub[rb, i] if inband else pn
+        sc[_GR, i] = G
         g, dg, w, dw = degr_fn(np.float64(dst[rd, i]))
         f, df = kin_fn(g, dg, g_delta)
         fi = 1.0 / f
@@ -255,14 +260,25 @@ def _phi_row(degr_fn, kin_fn, phi0, r, sc, el, eu, vs, rv, dst, rd, sgl, sg2, si
 
 
 @numba.njit(fastmath={"reassoc"}, **_HELP)
-def _dissipation(phi1, phi0, r):
-    """Σ_interior (phi1[r] − phi0[r])²: a vectorised sum (reassociated, but in an order that
-    depends only on the row length, so every block computes a row's sum identically)."""
+def _dissipation(phi1, phi0, r, sc):
+    """Σ_interior G (phi1[r] − phi0[r]) (G in sc[_GR]): the energy the φ update released, h² aside —
+    (Δφ)²/(χΔt) where no clamp acts, and consistent where the φ ≥ 0 clamp does. A vectorised sum
+    (reassociated, but in an order that depends only on the row length, so every block computes a
+    row's sum identically)."""
     s = 0.0
     for i in range(1, phi0.shape[1] - 1):
-        d = np.float64(phi1[r, i]) - np.float64(phi0[r, i])
-        s += d * d
+        s += sc[_GR, i] * (np.float64(phi1[r, i]) - np.float64(phi0[r, i]))
     return s
+
+
+@numba.njit(fastmath={"nnan", "reassoc"}, **_HELP)
+def _row_min(a, r):
+    """min of row r of a (all columns), for the next step's sub-stepped band."""
+    m = 1.0
+    for i in range(a.shape[1]):
+        v = np.float64(a[r, i])
+        m = v if v < m else m
+    return m
 
 
 @numba.njit(**_HELP)
@@ -329,9 +345,10 @@ def _sweep(energy_fn, stress_fn, degr_fn, kin_fn,
            phi0, ux0, uy0, vx0, vy0, ax, ay,
            phi1, ux1, uy1, vx1, vy1,
            etas, spans, left, right, dt, h, kappa, chi, e_c, g_delta, j_min,
-           second, nblocks, scratch, scratch_s, red):
+           second, nblocks, scratch, scratch_s, red, ja, jb, sub, sub_red, rmin):
     """One sweep: (φ_c, u_c, v_c partial if ``second`` else complete, a_{c−1})
-    → (φ_{c+1}, u_{c+1}, v_{c+1} partial, a_c in place); red[r] = Σ_row (Δφ)²."""
+    → (φ_{c+1}, u_{c+1}, v_{c+1} partial, a_c in place); red[r] = Σ_row G Δφ; rmin[r] = min_row φ_{c+1}.
+    Node rows [ja, jb) take φ_{c+1} from ``sub`` and their Σ G Δφ from ``sub_red`` (``_phi_substeps``)."""
     ny, nx = phi0.shape
     nint = ny - 2
     inv = 0.5 / h
@@ -348,6 +365,8 @@ def _sweep(energy_fn, stress_fn, degr_fn, kin_fn,
                 _copy_row(src, ny - 1, dst, ny - 1)
             red[0] = 0.0
             red[ny - 1] = 0.0
+            rmin[0] = _row_min(phi1, 0)
+            rmin[ny - 1] = _row_min(phi1, ny - 1)
         j0 = 1 + (b * nint) // nblocks
         j1 = 1 + ((b + 1) * nint) // nblocks
         if j0 >= j1:
@@ -392,9 +411,11 @@ def _sweep(energy_fn, stress_fn, degr_fn, kin_fn,
                 # (at k = j0 − 1 the g_e of element row j0 − 2 comes out meaningless, and unused:
                 # that ring slot is overwritten at k = j0 + 1 before the first force reads it)
                 _phi_row(degr_fn, kin_fn, phi0, k, sc, _E + ql, _E + q, ss, rv, dst, rd, _G2 + ql, _G2 + q,
-                         _IF2 + q, _RF + q, _GE2 + ql, left, right, kappa, chidt, e_c, g_delta, ih2, idt, inv)
+                         _IF2 + q, _RF + q, _GE2 + ql, left, right, kappa, chidt, e_c, g_delta, ih2, idt, inv,
+                         ja, jb, sub)
                 if own:
-                    red[k] = _dissipation(phi1, phi0, k)
+                    red[k] = sub_red[k - ja] if (k >= ja and k < jb) else _dissipation(phi1, phi0, k, sc)
+                    rmin[k] = _row_min(phi1, k)
             else:
                 _g_row(degr_fn, kin_fn, phi0, k, g_delta, sc, _G2 + q, _IF2 + q, 1.0)
                 if k >= j0:
@@ -433,12 +454,82 @@ def _finish(energy_fn, stress_fn, degr_fn, kin_fn, phi, ux, uy, vx, vy, left, ri
                             _GE1 + j % 2, _IF1 + j % 2, vx, j, vy, j, left, right)
 
 
+@numba.njit(**_OPTS)
+def _phi_prepare(energy_fn, stress_fn, degr_fn, kin_fn, phi, ux, uy, vx, vy, ja, jb, left, right, dt, h, g_delta,
+                 j_min, second, nblocks, scratch, be, bvx, bvy):
+    """Frozen inputs of the φ sub-steps on the band [ja, jb): e at the nodes (mean of the four elements'
+    e(F(u_c))) → be, and v_c complete (the partial Beeman sum finished as in ``_finish`` when ``second``)
+    → bvx, bvy; band row r is row r − ja of these arrays."""
+    nx = phi.shape[1]
+    n = jb - ja
+    inv = 0.5 / h
+    c5 = 5.0 * dt / 12.0
+    for b in prange(nblocks):
+        r0 = ja + (b * n) // nblocks
+        r1 = ja + ((b + 1) * n) // nblocks
+        if r0 >= r1:
+            continue
+        sc = scratch[b]
+        m = r0 - 1
+        _g_row(degr_fn, kin_fn, phi, m, g_delta, sc, _G1 + m % 2, _IF1 + m % 2, c5)
+        _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux, uy, phi, m, inv, j_min, g_delta, c5, sc, _E + m % 2,
+                  _Q + 4 * (m % 3), _G1 + m % 2, _G1 + (m + 1) % 2, _IF1 + (m + 1) % 2, _GE1 + m % 2, True, True)
+        for r in range(r0, r1):
+            _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux, uy, phi, r, inv, j_min, g_delta, c5, sc, _E + r % 2,
+                      _Q + 4 * (r % 3), _G1 + r % 2, _G1 + (r + 1) % 2, _IF1 + (r + 1) % 2, _GE1 + r % 2, True, True)
+            el, eu = _E + (r - 1) % 2, _E + r % 2
+            lr = r - ja
+            for i in range(1, nx - 1):
+                be[lr, i] = 0.25 * (sc[el, i - 1] + sc[el, i] + sc[eu, i - 1] + sc[eu, i])
+            if second:
+                _complete_v(vx, vy, r, sc, _Q + 4 * ((r - 1) % 3), _Q + 4 * (r % 3), _GE1 + (r - 1) % 2,
+                            _GE1 + r % 2, _IF1 + r % 2, bvx, lr, bvy, lr, left, right)
+            else:
+                _copy_row(vx, r, bvx, lr)
+                _copy_row(vy, r, bvy, lr)
+
+
+@numba.njit(**_OPTS)
+def _phi_substep(degr_fn, kin_fn, src, dst, be, bvx, bvy, left, right, kappa, chidt, e_c, g_delta, ih2, red):
+    """One forward-Euler φ sub-step (irreversibility, φ ≥ 0) on the band: src, dst hold node rows
+    ja − 1 … jb (the first and last are held at φ_c); red[r − ja] += Σ_row G Δφ."""
+    nb, nx = src.shape[0] - 2, src.shape[1]
+    for lr in prange(1, nb + 1):
+        s = 0.0
+        for i in range(1, nx - 1):
+            p = np.float64(src[lr, i])
+            g0, dg0, w0, dw0 = degr_fn(p)
+            f0, df0 = kin_fn(g0, dg0, g_delta)
+            lap = (np.float64(src[lr, i + 1]) + np.float64(src[lr, i - 1]) + np.float64(src[lr + 1, i])
+                   + np.float64(src[lr - 1, i]) - 4.0 * p) * ih2
+            vx = np.float64(bvx[lr - 1, i])
+            vy = np.float64(bvy[lr - 1, i])
+            G = kappa * lap - dg0 * be[lr - 1, i] - dw0 * e_c + 0.5 * df0 * (vx * vx + vy * vy)
+            pn = p + chidt * G
+            pn = p if pn > p else pn
+            dst[lr, i] = pn if pn > 0.0 else 0.0
+            s += G * (np.float64(dst[lr, i]) - p)
+        red[lr - 1] += s
+        dst[lr, 0] = dst[lr, 1] if left == MIRROR else src[lr, 0]
+        dst[lr, nx - 1] = dst[lr, nx - 2] if right == MIRROR else src[lr, nx - 1]
+
+
 def _nonzero_spans(eta: np.ndarray) -> np.ndarray:
     """Column spans [a, b) of interior columns (1 … nx−2) where η ≠ 0, shape (m, 2)."""
     nz = np.zeros(eta.shape[0] + 1, dtype=bool)
     nz[1:-2] = eta[1:-1] != 0.0
     edges = np.flatnonzero(np.diff(np.concatenate(([False], nz)).astype(np.int8)))
     return np.ascontiguousarray(edges.reshape(-1, 2), dtype=np.int64)
+
+
+def _band_of(rmin: np.ndarray) -> tuple[int, int] | None:
+    """The sub-stepped node rows [ja, jb) from the per-row minima of φ (``reference.phi_band``)."""
+    damaged = np.flatnonzero(rmin < 1.0)
+    if damaged.size == 0:
+        return None
+    ny = rmin.shape[0]
+    ja, jb = max(1, int(damaged[0]) - 1), min(ny - 1, int(damaged[-1]) + 2)
+    return (ja, jb) if ja < jb else None
 
 
 def _row_stride(nx: int, itemsize: int) -> int:
@@ -463,10 +554,12 @@ class CpuStepper:
     name = "cpu"
 
     def __init__(self, params: ModelParameters, grid: Grid, dt: float, boundaries: Boundaries | None = None,
-                 damping: np.ndarray | None = None, check_stability: bool = True, nblocks: int | None = None):
+                 damping: np.ndarray | None = None, check_stability: bool = True, nblocks: int | None = None,
+                 phi_substeps: int = 1):
         if check_stability:
-            params.check_time_step(dt, grid.spacing)
+            params.check_time_step(dt, grid.spacing, phi_substeps=phi_substeps)
         self.params, self.grid, self.dt = params, grid, float(dt)
+        self.phi_substeps = int(phi_substeps)
         self.boundaries = boundaries or Boundaries()
         self.const = StepConstants.from_params(params, grid.spacing, dt)
         self.fns = tuple(_numpy_error_model(f) for f in (
@@ -519,6 +612,32 @@ class CpuStepper:
         sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"] = s.phi, s.ux, s.uy, s.vx, s.vy
         s.phi, s.ux, s.uy, s.vx, s.vy = new
 
+    def _substeps(self, s: State, ja: int, jb: int, second: bool):
+        """φ_{c+1} on the band [ja, jb) by ``phi_substeps`` forward-Euler sub-steps with u_c, v_c frozen:
+        returns (rows ja − 1 … jb of it, per-row Σ G Δφ)."""
+        c = self.const
+        left, right = self.boundaries.codes
+        en, st, dg, kn = self.fns
+        nb, nx = jb - ja, s.phi.shape[1]
+        key = (nb, nx, s.dtype)
+        if getattr(self, "_band_key", None) != key:
+            self._band_key = key
+            self._band = (np.empty((nb, nx)), np.empty((nb, nx), s.dtype), np.empty((nb, nx), s.dtype),
+                          np.empty((nb + 2, nx), s.dtype), np.empty((nb + 2, nx), s.dtype), np.zeros(nb))
+        be, bvx, bvy, a, b, bred = self._band
+        _phi_prepare(en, st, dg, kn, s.phi, s.ux, s.uy, s.vx, s.vy, ja, jb, left, right, c.dt, c.spacing, c.g_delta,
+                     c.j_min, second, min(self.nblocks, nb), self._buffers(s)[1][0], be, bvx, bvy)
+        a[...] = s.phi[ja - 1:jb + 1]
+        b[0], b[-1] = a[0], a[-1]
+        bred[:] = 0.0
+        k = self.phi_substeps
+        chidt = c.chi * c.dt / k
+        for _ in range(k):
+            _phi_substep(dg, kn, a, b, be, bvx, bvy, left, right, c.kappa, chidt, c.e_c, c.g_delta,
+                         1.0 / (c.spacing * c.spacing), bred)
+            a, b = b, a
+        return a, bred
+
     def step(self, s: State, nsteps: int = 1) -> State:
         """Advance ``s`` by ``nsteps`` steps in place (its φ, u, v arrays are swapped with the
         stepper's spare buffers; a is updated in place); returns ``s``."""
@@ -530,17 +649,26 @@ class CpuStepper:
         left, right = self.boundaries.codes
         en, st, dg, kn = self.fns
         sp, (scr, scr_s, red) = self._buffers(s)
-        scale = c.spacing * c.spacing / (c.chi * c.dt)
+        h2 = c.spacing * c.spacing
         etas, spans = self._damping_terms()
+        ny, nx = s.phi.shape
+        rmin = np.min(s.phi, axis=1).astype(np.float64)  # then kept up to date by the sweeps
+        none = np.zeros((1, nx), s.dtype)
         done = 0
         try:
             for n in range(nsteps):
+                ja, jb, sub, sub_red = 0, 0, none, red
+                if self.phi_substeps > 1:
+                    band = _band_of(rmin)
+                    if band is not None:
+                        ja, jb = band
+                        sub, sub_red = self._substeps(s, ja, jb, n > 0)
                 _sweep(en, st, dg, kn, s.phi, s.ux, s.uy, s.vx, s.vy, s.ax, s.ay,
                        sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"], etas, spans, left, right,
                        c.dt, c.spacing, c.kappa, c.chi, c.e_c, c.g_delta, c.j_min, n > 0, self.nblocks,
-                       scr, scr_s, red)
+                       scr, scr_s, red, ja, jb, sub, sub_red, rmin)
                 self._swap(s, sp)
-                s.dissipated += float(red.sum()) * scale
+                s.dissipated += float(red.sum()) * h2
                 s.step += 1
                 done += 1
         finally:

@@ -128,8 +128,9 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
     HS, WS = BY + 1, BX + 1  # elements [-1, B-1]: g_e ∂e/∂F
 
     @cuda.jit(fastmath=False)
-    def pass1(s0, s1, acc, eta, cst, part):
-        """Pass 1 of one step: reads s0 (φ, u, v at n) and acc (a_{n−1}); writes s1 and acc (a_n)."""
+    def pass1(s0, s1, acc, eta, cst, part, band, sub):
+        """Pass 1 of one step: reads s0 (φ, u, v at n) and acc (a_{n−1}); writes s1 and acc (a_n).
+        Node rows band[0] ≤ j < band[1] take φ_{n+1} from ``sub`` (the φ sub-steps, ``substep``)."""
         tx = cuda.threadIdx.x
         ty = cuda.threadIdx.y
         tid = ty * BX + tx
@@ -160,6 +161,9 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
         sG1 = cuda.shared.array((H2, W2), f64)
         sS = cuda.shared.array((4, HS, WS), f64)
         sRed = cuda.shared.array(NT, f64)
+        sGr = cuda.shared.array((H2, W2), f64)
+        ja = band[0]
+        jb = band[1]
 
         # 1. u_n, φ_n on nodes [-2, B+1]; v_n on nodes [-1, B] (outside the grid: φ = 1, u = v = 0)
         for k in range(tid, H4 * W4, NT):
@@ -227,9 +231,15 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
                     pn = p
                 if pn < 0.0:  # φ ≥ 0 (see reference.py)
                     pn = 0.0
-                sP1[r, c] = f64(store(pn))
+                if j >= ja and j < jb:
+                    sP1[r, c] = f64(sub[j, i])
+                    sGr[r, c] = 0.0  # its Σ G Δφ was booked by the sub-steps
+                else:
+                    sP1[r, c] = f64(store(pn))
+                    sGr[r, c] = G
             else:  # held rows/columns keep φ_n; mirrored columns are fixed up in stage 4
                 sP1[r, c] = p
+                sGr[r, c] = 0.0
         cuda.syncthreads()
 
         # 4. g(φ_{n+1}) on nodes [-1, B], mirrored columns taking their interior neighbour's φ_{n+1}
@@ -325,8 +335,7 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
                 s1[2, j, nx - 1] = uy1
                 acc[0, j, nx - 1] = anx
                 acc[1, j, nx - 1] = any_
-            dd = p1 - p0
-            d2 = dd * dd
+            d2 = sGr[ty + 1, tx + 1] * (p1 - p0)
 
         # 7. the block's Σ(Δφ)², tree-reduced in a fixed order, accumulated in its own slot
         sRed[tid] = d2
@@ -430,11 +439,115 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
                 s1[3, j, nx - 1] = vx1
                 s1[4, j, nx - 1] = vy1
 
-    return pass1, pass2
+    @cuda.jit(fastmath=False)
+    def rowmin(s0, rmin):
+        """rmin[j] = min over the columns of φ_n on row j (one thread per row)."""
+        j = cuda.grid(1)
+        if j < s0.shape[1]:
+            m = 1.0
+            for i in range(s0.shape[2]):
+                v = f64(s0[0, j, i])
+                if v < m:
+                    m = v
+            rmin[j] = m
+
+    @cuda.jit(fastmath=False)
+    def find_band(rmin, band):
+        """band = [ja, jb): the interior rows within one row of a row with φ < 1 (``reference.phi_band``)."""
+        if cuda.grid(1) == 0:
+            ny = rmin.shape[0]
+            lo = -1
+            hi = -1
+            for j in range(ny):
+                if rmin[j] < 1.0:
+                    if lo < 0:
+                        lo = j
+                    hi = j
+            ja = 0
+            jb = 0
+            if lo >= 0:
+                ja = max(1, lo - 1)
+                jb = min(ny - 1, hi + 2)
+                if ja >= jb:
+                    ja = 0
+                    jb = 0
+            band[0] = ja
+            band[1] = jb
+
+    @cuda.jit(fastmath=False)
+    def prepare(s0, cst, band, enode, a, b):
+        """On the band: e at the nodes from u_n → enode; φ_n of rows ja − 1 … jb → a and b."""
+        i, j = cuda.grid(2)
+        ny = s0.shape[1]
+        nx = s0.shape[2]
+        ja = band[0]
+        jb = band[1]
+        if i >= nx or j < ja - 1 or j > jb or ja >= jb:
+            return
+        a[j, i] = s0[0, j, i]
+        b[j, i] = s0[0, j, i]
+        if j < ja or j >= jb or i < 1 or i > nx - 2:
+            return
+        inv = 0.5 / cst[1]
+        j_min = cst[6]
+        e = 0.0
+        for dj in range(-1, 1):
+            for di in range(-1, 1):
+                m = j + dj
+                n = i + di
+                aa = f64(s0[1, m, n])
+                bb = f64(s0[1, m, n + 1])
+                cc = f64(s0[1, m + 1, n])
+                dd = f64(s0[1, m + 1, n + 1])
+                Fxx = 1.0 + ((bb - aa) + (dd - cc)) * inv
+                Fxy = ((cc - aa) + (dd - bb)) * inv
+                aa = f64(s0[2, m, n])
+                bb = f64(s0[2, m, n + 1])
+                cc = f64(s0[2, m + 1, n])
+                dd = f64(s0[2, m + 1, n + 1])
+                Fyx = ((bb - aa) + (dd - cc)) * inv
+                Fyy = 1.0 + ((cc - aa) + (dd - bb)) * inv
+                e += energy_fn(Fxx, Fxy, Fyx, Fyy, j_min)
+        enode[j, i] = 0.25 * e
+
+    @cuda.jit(fastmath=False)
+    def substep(src, dst, s0, enode, cst, band, chidt, dnode):
+        """One forward-Euler φ sub-step on the band (u_n, v_n frozen): src → dst; dnode += G Δφ."""
+        i, j = cuda.grid(2)
+        nx = s0.shape[2]
+        ja = band[0]
+        jb = band[1]
+        if j < ja or j >= jb or i < 1 or i > nx - 2:
+            return
+        h = cst[1]
+        kappa = cst[2]
+        e_c = cst[4]
+        g_delta = cst[5]
+        p = f64(src[j, i])
+        g, dg, w, dw = degr_fn(p)
+        f, df = kin_fn(g, dg, g_delta)
+        lap = (f64(src[j, i + 1]) + f64(src[j, i - 1]) + f64(src[j + 1, i]) + f64(src[j - 1, i]) - 4.0 * p) / (h * h)
+        vx = f64(s0[3, j, i])
+        vy = f64(s0[4, j, i])
+        G = kappa * lap - dg * enode[j, i] - dw * e_c + 0.5 * df * (vx * vx + vy * vy)
+        pn = p + chidt * G
+        if pn > p:
+            pn = p
+        if pn < 0.0:
+            pn = 0.0
+        ph = store(pn)
+        dst[j, i] = ph
+        dnode[j, i] += G * (f64(ph) - p)
+        if i == 1 and cst[7] > 0.5:
+            dst[j, 0] = ph
+        if i == nx - 2 and cst[8] > 0.5:
+            dst[j, nx - 1] = ph
+
+    return pass1, pass2, (rowmin, find_band, prepare, substep)
 
 
 def get_kernels(params: ModelParameters, dtype, block=DEFAULT_BLOCK):
-    """The (pass1, pass2) kernels for params' energy/degradation/kinetic, cached."""
+    """The (pass1, pass2, (rowmin, find_band, prepare, substep)) kernels for params' physics, cached."""
     key = (params.energy, params.degradation, params.kinetic, np.dtype(dtype).str, tuple(int(b) for b in block),
            simulator_enabled())
     k = _KERNELS.get(key)
@@ -455,8 +568,10 @@ class DeviceState:
     ``cur`` indexes the buffer holding the current φ, u, v; ``part`` the per-block Σ(Δφ)² since upload.
     """
 
-    def __init__(self, bufs, acc, part, dtype, step, dissipated):
+    def __init__(self, bufs, acc, part, dtype, step, dissipated, sub=None):
         self.bufs, self.acc, self.part = bufs, acc, part
+        # φ sub-step work arrays: (rmin, band, enode, a, b, dnode), or dummies when phi_substeps = 1
+        self.sub = sub
         self.cur = 0
         self.dtype = np.dtype(dtype)
         self.step = step
@@ -474,11 +589,13 @@ class CudaStepper:
     name = "cuda"
 
     def __init__(self, params: ModelParameters, grid: Grid, dt: float, boundaries: Boundaries | None = None,
-                 damping: np.ndarray | None = None, check_stability: bool = True, block=DEFAULT_BLOCK):
+                 damping: np.ndarray | None = None, check_stability: bool = True, block=DEFAULT_BLOCK,
+                 phi_substeps: int = 1):
         ensure_available()
         if check_stability:
-            params.check_time_step(dt, grid.spacing)
+            params.check_time_step(dt, grid.spacing, phi_substeps=phi_substeps)
         self.params, self.grid, self.dt = params, grid, float(dt)
+        self.phi_substeps = int(phi_substeps)
         self.boundaries = boundaries or Boundaries()
         self.const = StepConstants.from_params(params, grid.spacing, dt)
         self.block = check_block(block)
@@ -531,15 +648,23 @@ class CudaStepper:
         b1.copy_to_device(b0)  # device→device: held rows/columns identical in both buffers
         acc = cuda.to_device(np.stack([s.ax, s.ay]))
         part = cuda.to_device(np.zeros(self.nblocks, dtype=np.float64))
-        return DeviceState([b0, b1], acc, part, dtype, s.step, s.dissipated)
+        ny, nx = self.grid.shape
+        if self.phi_substeps > 1:
+            sub = (cuda.device_array(ny, np.float64), cuda.to_device(np.zeros(2, np.int64)),
+                   cuda.device_array((ny, nx), np.float64), cuda.to_device(np.ones((ny, nx), dtype)),
+                   cuda.to_device(np.ones((ny, nx), dtype)), cuda.to_device(np.zeros((ny, nx), np.float64)))
+        else:
+            sub = (None, cuda.to_device(np.zeros(2, np.int64)), None, cuda.to_device(np.ones((1, 1), dtype)), None,
+                   None)
+        return DeviceState([b0, b1], acc, part, dtype, s.step, s.dissipated, sub)
 
     def _launchers(self, ds: DeviceState):
         key = ds.dtype.str
         L = self._launch.get(key)
         if L is None:
-            k1, k2 = get_kernels(self.params, ds.dtype, self.block)
+            k1, k2, ks = get_kernels(self.params, ds.dtype, self.block)
             b0, b1 = ds.bufs
-            a1 = (b0, b1, ds.acc, self._d_eta, self._d_cst, ds.part)
+            a1 = (b0, b1, ds.acc, self._d_eta, self._d_cst, ds.part, ds.sub[1], ds.sub[3])
             a2 = (b1, self._d_cst)
             if not self._sim:
                 try:  # compile once for these argument types; launches then skip type dispatch
@@ -549,22 +674,38 @@ class CudaStepper:
                 with warnings.catch_warnings():  # small grids: the low-occupancy warning is expected
                     warnings.simplefilter("ignore")
                     k1, k2 = k1[self.griddim, self.block], k2[self.griddim, self.block]
-            L = (k1, k2)
+            L = (k1, k2, ks)
             self._launch[key] = L
         return L
 
     def advance(self, ds: DeviceState, nsteps: int = 1) -> DeviceState:
         """Advance the device state ``nsteps`` steps; asynchronous (no host transfer, no sync)."""
-        k1, k2 = self._launchers(ds)
+        k1, k2, (krow, kband, kprep, ksub) = self._launchers(ds)
         acc, eta, cst, part = ds.acc, self._d_eta, self._d_cst, ds.part
         g, b = self.griddim, self.block
+        rmin, band, enode, wa, wb, dnode = ds.sub
+        k = self.phi_substeps
+        ny, nx = self.grid.shape
+        g1 = (math.ceil(ny / 128),)
+        gn = (math.ceil(nx / 16), math.ceil(ny / 16))
+        chidt = self.const.chi * self.const.dt / k
         for _ in range(int(nsteps)):
             s0, s1 = ds.bufs[ds.cur], ds.bufs[1 - ds.cur]
+            sub = wa
+            if k > 1:  # φ sub-steps on the damaged band, decided on the device
+                krow[g1, (128,)](s0, rmin)
+                kband[(1,), (1,)](rmin, band)
+                kprep[gn, (16, 16)](s0, cst, band, enode, wa, wb)
+                src, dst = wa, wb
+                for _ in range(k):
+                    ksub[gn, (16, 16)](src, dst, s0, enode, cst, band, chidt, dnode)
+                    src, dst = dst, src
+                sub = src
             if self._sim:  # the simulator's kernel objects hold one launch configuration at a time
-                k1[g, b](s0, s1, acc, eta, cst, part)
+                k1[g, b](s0, s1, acc, eta, cst, part, band, sub)
                 k2[g, b](s1, cst)
             else:
-                k1(s0, s1, acc, eta, cst, part)
+                k1(s0, s1, acc, eta, cst, part, band, sub)
                 k2(s1, cst)
             ds.cur = 1 - ds.cur
             ds.step += 1
@@ -581,7 +722,10 @@ class CudaStepper:
         s.ay[...] = a[1]
         c = self.const
         s.step = ds.step
-        s.dissipated = ds.dissipated + float(np.sum(red)) * c.spacing * c.spacing / (c.chi * c.dt)
+        booked = float(np.sum(red))
+        if ds.sub[5] is not None:
+            booked += float(np.sum(ds.sub[5].copy_to_host()))
+        s.dissipated = ds.dissipated + booked * c.spacing * c.spacing
         return s
 
     def step(self, s: State, nsteps: int = 1) -> State:

@@ -70,22 +70,40 @@ def _columns(new: np.ndarray, old: np.ndarray, bcs: Boundaries) -> None:
         new[1:-1, -1] = old[1:-1, -1]
 
 
+def phi_band(phi: np.ndarray) -> tuple[int, int] | None:
+    """The node rows [ja, jb) whose φ is sub-stepped: every interior row within one row of a row
+    holding some φ < 1 (one enclosing range); None when φ ≡ 1.
+
+    Outside the band φ and its neighbour rows are 1, so ∇²φ = 0 there and one forward-Euler
+    step (reaction only) is free of the diffusion limit; rows ja − 1 and jb stay at φ_n during
+    the sub-steps. Every backend sub-steps exactly these rows.
+    """
+    damaged = np.flatnonzero(np.min(phi, axis=1) < 1.0)
+    if damaged.size == 0:
+        return None
+    ny = phi.shape[0]
+    ja, jb = max(1, int(damaged[0]) - 1), min(ny - 1, int(damaged[-1]) + 2)
+    return (ja, jb) if ja < jb else None
+
+
 class ReferenceStepper:
     """Advance a ``State`` by the scheme of §A.2 in vectorised NumPy.
 
     Args:
       params: model parameters; grid: the grid; dt: time step (ξ/c_s);
       boundaries: column rules; damping: Kelvin damping η per column, shape
-      (nx,), applied as the force ρ f η ∇²v (None: no damping).
+      (nx,), applied as the force ρ f η ∇²v (None: no damping); phi_substeps: forward-Euler
+      sub-steps of φ per step on the damaged band (u, v frozen; 1 = the paper's scheme).
     """
 
     name = "reference"
 
     def __init__(self, params: ModelParameters, grid: Grid, dt: float, boundaries: Boundaries | None = None,
-                 damping: np.ndarray | None = None, check_stability: bool = True):
+                 damping: np.ndarray | None = None, check_stability: bool = True, phi_substeps: int = 1):
         if check_stability:
-            params.check_time_step(dt, grid.spacing)
+            params.check_time_step(dt, grid.spacing, phi_substeps=phi_substeps)
         self.params, self.grid, self.dt = params, grid, float(dt)
+        self.phi_substeps = int(phi_substeps)
         self.boundaries = boundaries or Boundaries()
         self.const = StepConstants.from_params(params, grid.spacing, dt)
         self.energy = ENERGIES[params.energy]
@@ -104,6 +122,46 @@ class ReferenceStepper:
         P = stress_on(self.energy, F, self.const.j_min)
         return divergence(*(g_e * p for p in P), self.grid.spacing)
 
+    def phi_rate(self, phi: np.ndarray, e_node: np.ndarray, v2: np.ndarray) -> np.ndarray:
+        """G = κ∇²φ − g′e − w′e_c + ½f′|v|² at interior nodes (so that χG = ∂tφ before the clamps)."""
+        c, h = self.const, self.grid.spacing
+        g, dg, _, dw = self.degr(phi[1:-1, 1:-1])
+        _, df = self.kin(g, dg, c.g_delta)
+        return c.kappa * laplacian(phi, h) - dg * e_node - dw * c.e_c + 0.5 * df * v2
+
+    def phi_update(self, phi0, e_node, v2, dt, dtype):
+        """φ_{n+1} from φ_n (node array) with e_node, |v|² (interior arrays) frozen; returns
+        (φ_{n+1} rounded to ``dtype`` as float64, dissipated energy h² Σ G Δφ over the sub-steps)."""
+        c, h, k = self.const, self.grid.spacing, self.phi_substeps
+        I = (slice(1, -1), slice(1, -1))
+
+        def euler(phi, G, chidt):
+            new = phi.copy()
+            # … and φ ≥ 0: an explicit step can overshoot below 0 where e is large (seen in a split crack's
+            # wake at g_δ ≥ 0.1), and g(φ < 0) < 0 is a negative stiffness that blows up in a few steps
+            new[I] = np.maximum(np.minimum(phi[I] + chidt * G, phi[I]), 0.0)
+            _columns(new, phi, self.boundaries)
+            return new.astype(dtype).astype(np.float64)  # stored precision
+
+        G = self.phi_rate(phi0, e_node, v2)
+        phi1 = euler(phi0, G, c.chi * dt)
+        diss = float(np.sum(G * (phi1[I] - phi0[I])))
+        band = phi_band(phi0) if k > 1 else None
+        if band is not None:
+            ja, jb = band  # node rows [ja, jb) take k sub-steps; rows ja − 1 and jb are held at φ_n
+            rows = slice(ja - 1, jb + 1)
+            sub = phi0[rows].copy()
+            e_b, v2_b = e_node[ja - 1:jb - 1], v2[ja - 1:jb - 1]
+            diss -= float(np.sum(G[ja - 1:jb - 1] * (phi1[ja:jb, 1:-1] - phi0[ja:jb, 1:-1])))
+            for _ in range(k):
+                Gs = self.phi_rate(sub, e_b, v2_b)
+                new = euler(sub, Gs, c.chi * dt / k)
+                new[0], new[-1] = sub[0], sub[-1]
+                diss += float(np.sum(Gs * (new[1:-1, 1:-1] - sub[1:-1, 1:-1])))
+                sub = new
+            phi1[ja:jb] = sub[1:-1]
+        return phi1, diss * h * h
+
     def step(self, s: State, nsteps: int = 1) -> State:
         for _ in range(nsteps):
             self._one(s)
@@ -118,20 +176,15 @@ class ReferenceStepper:
         vx, vy = s.vx.astype(np.float64), s.vy.astype(np.float64)
         apx, apy = s.ax.astype(np.float64), s.ay.astype(np.float64)
 
-        # phase field: forward Euler, then irreversibility (∂tφ ≤ 0)
+        # phase field: forward Euler, then irreversibility (∂tφ ≤ 0) — in ``phi_substeps`` sub-steps
+        # on the damaged band (see ``phi_band``), one step elsewhere
         F = element_F(ux, uy, h)
         e_node = node_mean(energy_on(self.energy, F, c.j_min))
-        g0, dg0, _, dw0 = self.degr(phi0[I])
-        f0, df0 = self.kin(g0, dg0, c.g_delta)
-        G = c.kappa * laplacian(phi0, h) - dg0 * e_node - dw0 * c.e_c + 0.5 * df0 * (vx[I] ** 2 + vy[I] ** 2)
-        phi1 = phi0.copy()
-        # … and φ ≥ 0: an explicit step can overshoot below 0 where e is large (seen in a split crack's wake
-        # at g_δ ≥ 0.1), and g(φ < 0) < 0 is a negative stiffness that blows up in a few steps
-        phi1[I] = np.maximum(np.minimum(phi0[I] + c.chi * dt * G, phi0[I]), 0.0)
-        _columns(phi1, phi0, self.boundaries)
-        phi1 = phi1.astype(dtype).astype(np.float64)  # stored precision
-        dphi = phi1[I] - phi0[I]
-        s.dissipated += float(np.sum(dphi * dphi)) * h * h / (c.chi * dt)
+        g0, dg0, _, _ = self.degr(phi0[I])
+        f0, _ = self.kin(g0, dg0, c.g_delta)
+        v2 = vx[I] ** 2 + vy[I] ** 2
+        phi1, diss = self.phi_update(phi0, e_node, v2, dt, dtype)
+        s.dissipated += diss
 
         # displacement: modified Beeman, two force evaluations
         g1, dg1, _, _ = self.degr(phi1)

@@ -17,6 +17,7 @@ from scipy.integrate import quad
 
 from .degradation import DEGRADATIONS, KINETICS
 from .energies import ENERGIES
+from .stability import SAFETY, StabilityLimits, elastic_limit, light_mass_limit, substeps_for
 
 
 #: Smallest g_δ accepted for kinetic 'g_delta': below it broken nodes blow up whatever Δt
@@ -73,23 +74,6 @@ def beeman_stability_constant() -> float:
         else:
             hi = mid
     return lo
-
-
-@dataclass(frozen=True)
-class StabilityLimits:
-    """Largest stable Δt (ξ/c_s) of each explicit mechanism, for one Δ."""
-
-    elastic: float  #: CFL of the intact lattice: C_B Δ / (2 c_d), C_B the Beeman constant
-    diffusion: float  #: forward Euler for φ: Δ² / (4 χ κ)
-    light_mass: float  #: broken node of mass f_min beside intact ones: elastic·√(f_min / ¾)
-
-    @property
-    def dt_max(self) -> float:
-        return min(self.elastic, self.diffusion, self.light_mass)
-
-    def binding(self) -> str:
-        d = {"elastic": self.elastic, "diffusion": self.diffusion, "light_mass": self.light_mass}
-        return min(d, key=d.get)
 
 
 @dataclass(frozen=True)
@@ -175,34 +159,53 @@ class ModelParameters:
         """min f over φ ∈ [0, 1]."""
         return KINETICS[self.kinetic].floor(self.g_delta)
 
-    def stability_limits(self, spacing: float) -> StabilityLimits:
+    def stability_limits(self, spacing: float, strain: float = 0.0, phi_substeps: int = 1) -> StabilityLimits:
         """Explicit stability limits on Δt for grid spacing Δ = ``spacing`` (ξ).
 
-        The lattice's fastest mode has ω = 2 c_d/Δ (element-centred gradients
-        give |k_h| ≤ 2/Δ); a broken node of mass f_min coupled to elements
-        whose corner-averaged g is at most ¾ has ω² larger by ¾/f_min.
+        ``strain``: the far field's uniaxial y-strain 2δ_y/H (the elastic and light-mass limits are
+        the smaller of the unstrained and the strained ones); ``phi_substeps``: φ sub-steps per step
+        (the diffusion limit applies to Δt/phi_substeps). See ``dynfrac.model.stability``.
         """
-        elastic = beeman_stability_constant() * spacing / (2.0 * self.c_d)
+        strains = (0.0, float(strain)) if strain else (0.0,)
+        elastic = elastic_limit(self.energy, spacing, strains, self.j_min, beeman_stability_constant())
         diffusion = spacing * spacing / (4.0 * self.chi * self.kappa)
-        fmin = self.mass_floor
-        light = elastic * math.sqrt(min(fmin, 0.75) / 0.75)
-        return StabilityLimits(elastic, diffusion, light)
+        light = min(elastic, light_mass_limit(self.energy, spacing, self.mass_floor, strains, self.j_min,
+                                              beeman_stability_constant()))
+        return StabilityLimits(elastic, diffusion, light, int(phi_substeps))
 
-    def check_time_step(self, dt: float, spacing: float, safety: float = 0.9) -> StabilityLimits:
+    def auto_time_step(self, spacing: float, strain: float = 0.0) -> tuple[float, int]:
+        """(Δt, φ sub-steps) chosen by ``time.dt = "auto"``: ``SAFETY`` × the mechanical limit
+        (elastic, light mass), with enough φ sub-steps that Δt/k is within ``SAFETY`` × the diffusion
+        limit (validation/time_step.md)."""
+        lim = self.stability_limits(spacing, strain)
+        if not lim.mechanical > 0.0:
+            raise ParameterError("time.dt", "no explicit time step is stable: the light-mass limit is 0 (kinetic 'g' "
+                                            "makes broken nodes massless); use kinetic = 'g_delta'")
+        dt = SAFETY * lim.mechanical
+        return dt, substeps_for(dt, lim.diffusion)
+
+    def check_time_step(self, dt: float, spacing: float, safety: float = SAFETY, strain: float = 0.0,
+                        phi_substeps: int = 1) -> StabilityLimits:
         """Raise ParameterError naming ``time.dt`` if dt exceeds safety × the smallest limit."""
         _require(_finite(spacing) and 0.0 < spacing <= 5.0, "grid.spacing", f"must be in (0, 5], got {spacing}")
-        lim = self.stability_limits(spacing)
+        _require(isinstance(phi_substeps, (int, np.integer)) and 1 <= phi_substeps <= 1000, "time.phi_substeps",
+                 f"must be an integer in [1, 1000], got {phi_substeps!r}")
+        lim = self.stability_limits(spacing, strain, phi_substeps)
         _require(_finite(dt) and dt > 0.0, "time.dt", f"must be > 0, got {dt}")
         bound = safety * lim.dt_max
         if dt > bound:
             hint = ""
             if lim.binding() == "light_mass":
                 hint = " (raise model.g_delta or use kinetic = 'g_delta')" if self.mass_floor < 0.75 else ""
+            elif lim.binding() == "diffusion":
+                hint = f" (or raise time.phi_substeps above {int(phi_substeps)}, or set it to \"auto\")"
+            sub = f" with {int(phi_substeps)} φ sub-steps" if phi_substeps > 1 else ""
             raise ParameterError(
                 "time.dt",
                 f"{dt:g} is unstable: must be in (0, {bound:.3g}] "
-                f"({safety:g} × the {lim.binding().replace('_', '-')} limit {lim.dt_max:.3g}; "
-                f"elastic {lim.elastic:.3g}, diffusion {lim.diffusion:.3g}, light-mass {lim.light_mass:.3g})" + hint,
+                f"({safety:g} × the {lim.binding().replace('_', '-')} limit {lim.dt_max:.3g}{sub}; "
+                f"elastic {lim.elastic:.3g}, diffusion {lim.diffusion_substepped:.3g}, light-mass {lim.light_mass:.3g})"
+                + hint,
             )
         if self.kinetic == "g_delta" and self.g_delta < G_DELTA_MIN:
             raise ParameterError(

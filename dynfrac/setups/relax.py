@@ -6,12 +6,41 @@ column-group with 18 colour probes (nodes 3 apart in x and y never share a
 stencil), by central differences of r — exact for the linear energy, O(h²)
 for any other — so any strain energy of ``dynfrac.model`` works unchanged.
 Rows 0 and ny−1 are held; left/right columns follow ``Boundaries`` (mirror:
-∂_x u = 0). Each Newton step is solved directly (SuperLU) and damped by a
-backtracking line search on ‖r‖.
+∂_x u = 0). Every Newton step is damped by a backtracking line search on
+‖r‖∞.
+
+Two linear solvers (``solver=``):
+
+* ``"direct"`` — SuperLU, with the factors of the last Jacobian reused while
+  Newton converges fast (chord steps). Its fill grows like n^1.5: fast below
+  ~10⁵ nodes, but 12 GB and 11 min at 10⁶ nodes.
+* ``"krylov"`` — inexact Newton–Krylov: restarted GMRES (the Jacobian is
+  symmetric — the Hessian of the discrete energy — except in the rows next
+  to mirror columns, where the one-sided ∂_x u = 0 rule is not a gradient),
+  right-preconditioned by a PyAMG smoothed-aggregation V-cycle built on the
+  2×2-block (BSR) Jacobian with the three rigid-body modes as near-null
+  space, and linear tolerances from the Eisenstat–Walker forcing rule, so
+  that the early solves are loose. Memory and time grow ~linearly in n.
+
+``"auto"`` (the default) picks the direct solver below
+``DIRECT_MAX_UNKNOWNS`` unknowns and the Krylov one above.
+
+The Jacobian is assembled straight into a block-sparse (BSR, 2×2 blocks,
+dofs interleaved 2·node + component) matrix whose pattern — the 3×3 node
+stencil, less the blocks that vanish because every element the two nodes
+share has g = 0 — is built once per relaxation; each probe writes into the
+preallocated block array through strided slices (≈ 0.4 kB per node in all).
+Both solvers add the same tiny diagonal shift (10⁻⁹·max|J_ii| on the
+near-zero diagonal of fully broken nodes, whose rows and columns vanish;
+10⁻¹²·max|J_ii| elsewhere).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+import resource
+import sys
+import time
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
@@ -22,20 +51,49 @@ from ..kernels.pointwise import stress_on
 from ..kernels.reference import corner_mean, divergence, element_F
 from ..model import DEGRADATIONS, ENERGIES, ModelParameters
 
+#: "auto" uses SuperLU below this many unknowns (2 per interior node), the AMG-preconditioned Krylov solver above.
+DIRECT_MAX_UNKNOWNS = 200_000
+SOLVERS = ("auto", "direct", "krylov")
+
+# the 3×3 node stencil, block k = 3(dj + 1) + (di + 1); k = 4 is the diagonal
+OFFSETS = tuple((dj, di) for dj in (-1, 0, 1) for di in (-1, 0, 1))
+DIAG = 4
+
+
+def _peak_rss_bytes() -> int:
+    """High-water mark of this process's resident set (bytes)."""
+    r = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return int(r if sys.platform == "darwin" else r * 1024)
+
 
 @dataclass
 class RelaxationReport:
-    """Outcome: ``residual`` = max|∇·P|·Δ / stress scale, per Newton iteration in ``history``."""
+    """Outcome: ``residual`` = max|∇·P|·Δ / stress scale, per Newton iteration in ``history``.
+
+    ``solver`` is the linear solver used ("direct" or "krylov"), ``linear_iterations`` the
+    Krylov iterations of every Newton step (direct: 0 for a fresh factorisation's solve, −1 for
+    a chord step with reused factors). ``wall_s`` and ``peak_rss_bytes`` (the process's
+    high-water mark after the relaxation) are measurements, not results: they are left out of
+    ``as_dict`` so that the stored report is reproducible bit for bit.
+    """
 
     converged: bool
     iterations: int
     residual: float
     history: list
     stress_scale: float
+    solver: str = "direct"
+    linear_iterations: list = field(default_factory=list)
+    preconditioner_setups: int = 0
+    wall_s: float = float("nan")
+    peak_rss_bytes: int = 0
 
     def as_dict(self) -> dict:
-        return {"converged": self.converged, "iterations": self.iterations, "residual": self.residual,
-                "history": [float(h) for h in self.history], "stress_scale": self.stress_scale}
+        return {"converged": bool(self.converged), "iterations": int(self.iterations),
+                "residual": float(self.residual), "history": [float(h) for h in self.history],
+                "stress_scale": float(self.stress_scale), "solver": str(self.solver),
+                "linear_iterations": [int(k) for k in self.linear_iterations],
+                "preconditioner_setups": int(self.preconditioner_setups)}
 
 
 class ForceBalance:
@@ -47,6 +105,11 @@ class ForceBalance:
         self.g_e = corner_mean(g)
         self.energy = ENERGIES[params.energy]
         self.ni = (grid.ny - 2, grid.nx - 2)
+        self._pattern = None
+
+    @property
+    def unknowns(self) -> int:
+        return 2 * self.ni[0] * self.ni[1]
 
     def complete(self, ux: np.ndarray, uy: np.ndarray) -> None:
         """Impose the column rules (in place)."""
@@ -62,66 +125,262 @@ class ForceBalance:
         P = stress_on(self.energy, F, self.params.j_min)
         return divergence(*(self.g_e * p for p in P), self.grid.spacing)
 
-    def _free_columns(self) -> np.ndarray:
-        """Mask of interior columns whose nodes are unknowns (fixed columns are not)."""
-        nxi = self.ni[1]
-        return np.ones(nxi, dtype=bool)
-
-    def jacobian(self, ux: np.ndarray, uy: np.ndarray, h: float = 1e-6) -> sp.csr_matrix:
+    # -- the block pattern ---------------------------------------------------
+    def pattern(self):
+        """(indptr, indices, pos): BSR pattern of the Jacobian; ``pos[k]`` (nyi, nxi) int32 is the
+        block index of offset k of every row node, −1 where the block is absent."""
+        if self._pattern is not None:
+            return self._pattern
         nyi, nxi = self.ni
-        n = nyi * nxi
-        idx = np.arange(n).reshape(nyi, nxi)
-        jj, ii = np.meshgrid(np.arange(nyi), np.arange(nxi), indexing="ij")
-        rows, cols, vals = [], [], []
+        live = self.g_e != 0.0  # elements (ny−1, nx−1); interior node (j, i) has elements [j:j+2, i:i+2]
+        keep = np.zeros((nyi, nxi, 9), dtype=bool)
+        for k, (dj, di) in enumerate(OFFSETS):
+            # rows m with the neighbour m + (dj, di) inside the unknowns
+            ys = slice(max(0, -dj), nyi - max(0, dj))
+            xs = slice(max(0, -di), nxi - max(0, di))
+            if k == DIAG:
+                keep[..., k] = True  # always stored: it takes the diagonal shift
+                continue
+            # elements shared by node m (elements rows j..j+1) and its neighbour (j+dj..j+dj+1)
+            ey = [0, 1] if dj == 0 else ([1] if dj == 1 else [0])
+            ex = [0, 1] if di == 0 else ([1] if di == 1 else [0])
+            shared = np.zeros((nyi, nxi), dtype=bool)
+            for a in ey:
+                for b in ex:
+                    shared |= live[a:a + nyi, b:b + nxi]
+            keep[ys, xs, k] = shared[ys, xs]
+        counts = keep.sum(axis=2, dtype=np.int64).reshape(-1)
+        indptr = np.zeros(nyi * nxi + 1, dtype=np.int64)
+        np.cumsum(counts, out=indptr[1:])
+        nnzb = int(indptr[-1])
+        itype = np.int32 if max(nnzb, nyi * nxi) < 2**31 - 1 else np.int64
+        indptr = indptr.astype(itype)
+        flat = keep.reshape(-1)
+        pos_all = np.cumsum(flat, dtype=np.int64).astype(itype) - 1
+        pos_all[~flat] = -1
+        pos_all = pos_all.reshape(nyi, nxi, 9)
+        indices = np.empty(nnzb, dtype=itype)
+        node = np.arange(nyi * nxi, dtype=itype).reshape(nyi, nxi)
+        pos = []
+        for k, (dj, di) in enumerate(OFFSETS):
+            p = np.ascontiguousarray(pos_all[..., k])
+            sel = p >= 0
+            indices[p[sel]] = (node + (dj * nxi + di))[sel]
+            pos.append(p)
+        del pos_all, keep, flat
+        self._pattern = (indptr, indices, pos)
+        return self._pattern
+
+    # -- the Jacobian ------------------------------------------------------------
+    def jacobian_bsr(self, ux: np.ndarray, uy: np.ndarray, h: float = 1e-6, out: np.ndarray | None = None):
+        """The Jacobian ∂r/∂u as a BSR matrix with 2×2 blocks (row/column 2·node + component).
+
+        ``out``: a block array (nnzb, 2, 2) to fill in place (e.g. the previous Jacobian's data).
+        ``ux``, ``uy`` must satisfy the column rules; they are perturbed and restored exactly.
+        """
+        nyi, nxi = self.ni
+        indptr, indices, pos = self.pattern()
+        nnzb = len(indices)
+        data = np.zeros((nnzb, 2, 2)) if out is None else out
+        if out is not None:
+            data[...] = 0.0
         for comp in range(2):
+            tgt = ux if comp == 0 else uy
             for cj in range(3):
                 for ci in range(3):
-                    mask = (jj % 3 == cj) & (ii % 3 == ci)
-                    out = []
+                    sl = (slice(1 + cj, nyi + 1, 3), slice(1 + ci, nxi + 1, 3))
+                    orig = tgt[sl].copy()
+                    out_ = []
                     for sgn in (1.0, -1.0):
-                        vx, vy = ux.copy(), uy.copy()
-                        tgt = vx if comp == 0 else vy
-                        tgt[1:-1, 1:-1][mask] += sgn * h
-                        self.complete(vx, vy)
-                        out.append(self.residual(vx, vy))
-                    drx = (out[0][0] - out[1][0]) / (2 * h)
-                    dry = (out[0][1] - out[1][1]) / (2 * h)
-                    for dj in (-1, 0, 1):
-                        for di in (-1, 0, 1):
-                            # rows m whose neighbour m+(dj,di) has this colour
-                            m = np.zeros((nyi, nxi), dtype=bool)
-                            ys = slice(max(0, -dj), nyi - max(0, dj))
-                            xs = slice(max(0, -di), nxi - max(0, di))
-                            yn = slice(max(0, dj), nyi - max(0, -dj))
-                            xn = slice(max(0, di), nxi - max(0, -di))
-                            m[ys, xs] = mask[yn, xn]
-                            if not m.any():
-                                continue
-                            mi = idx[m]
-                            nb = idx[yn, xn][mask[yn, xn]]
-                            for rcomp, d in ((0, drx), (1, dry)):
-                                rows.append(2 * mi + rcomp)
-                                cols.append(2 * nb + comp)
-                                vals.append(d[m])
-        r = np.concatenate(rows)
-        c = np.concatenate(cols)
-        v = np.concatenate(vals)
-        keep = v != 0.0
-        return sp.csr_matrix((v[keep], (r[keep], c[keep])), shape=(2 * n, 2 * n))
+                        tgt[sl] = orig + sgn * h
+                        self.complete(ux, uy)
+                        out_.append(self.residual(ux, uy))
+                    tgt[sl] = orig
+                    self.complete(ux, uy)
+                    drx = (out_[0][0] - out_[1][0]) / (2 * h)
+                    dry = (out_[0][1] - out_[1][1]) / (2 * h)
+                    del out_
+                    for k, (dj, di) in enumerate(OFFSETS):
+                        # rows m whose neighbour m + (dj, di) is a node of this colour
+                        y0 = (cj - dj) % 3
+                        x0 = (ci - di) % 3
+                        if y0 < -dj:
+                            y0 += 3
+                        if x0 < -di:
+                            x0 += 3
+                        ys = slice(y0, nyi - max(0, dj), 3)
+                        xs = slice(x0, nxi - max(0, di), 3)
+                        p = pos[k][ys, xs]
+                        sel = p >= 0
+                        ps = p[sel]
+                        if ps.size == 0:
+                            continue
+                        data[ps, 0, comp] = drx[ys, xs][sel]
+                        data[ps, 1, comp] = dry[ys, xs][sel]
+        n = 2 * nyi * nxi
+        return sp.bsr_matrix((data, indices, indptr), shape=(n, n), copy=False)
+
+    def jacobian(self, ux: np.ndarray, uy: np.ndarray, h: float = 1e-6) -> sp.csr_matrix:
+        """The Jacobian as CSR with the exact zeros dropped (the matrix SuperLU factorises)."""
+        ux, uy = ux.copy(), uy.copy()
+        self.complete(ux, uy)
+        J = self.jacobian_bsr(ux, uy, h).tocsr()
+        J.eliminate_zeros()
+        return J
+
+    def diagonal_shift(self, J: sp.bsr_matrix) -> None:
+        """Add the tiny diagonal shift in place (fully broken nodes have zero rows and columns)."""
+        _, _, pos = self.pattern()
+        d = J.data[pos[DIAG].reshape(-1)]  # (n_nodes, 2, 2) copies of the diagonal blocks
+        diag = np.abs(np.stack([d[:, 0, 0], d[:, 1, 1]], axis=1))
+        dmax = float(diag.max()) if diag.size else 0.0
+        shift = np.where(diag < 1e-9 * dmax, dmax * 1e-9, 1e-12 * dmax)
+        p = pos[DIAG].reshape(-1)
+        J.data[p, 0, 0] += shift[:, 0]
+        J.data[p, 1, 1] += shift[:, 1]
+
+    def rigid_modes(self) -> np.ndarray:
+        """Near-null space for AMG: the two translations and the rotation, (2n, 3), interleaved."""
+        nyi, nxi = self.ni
+        h = self.grid.spacing
+        y, x = np.meshgrid((np.arange(nyi) - 0.5 * (nyi - 1)) * h, (np.arange(nxi) - 0.5 * (nxi - 1)) * h,
+                           indexing="ij")
+        B = np.zeros((nyi * nxi, 2, 3))
+        B[:, 0, 0] = 1.0
+        B[:, 1, 1] = 1.0
+        B[:, 0, 2] = -y.reshape(-1)
+        B[:, 1, 2] = x.reshape(-1)
+        return B.reshape(-1, 3)
+
+
+# --------------------------------------------------------------------------- linear solvers
+class _Direct:
+    """SuperLU factors of the last Jacobian, reused while Newton converges fast (chord steps)."""
+
+    name = "direct"
+
+    def __init__(self, fb: ForceBalance):
+        self.fb, self.lu, self.setups = fb, None, 0
+
+    def solve(self, ux, uy, rhs, eta):
+        fresh = self.lu is None
+        if fresh:
+            J = self.fb.jacobian_bsr(ux, uy)
+            self.fb.diagonal_shift(J)
+            J = J.tocsc()
+            J.eliminate_zeros()
+            self.lu = spla.splu(J)
+            self.setups += 1
+            del J
+        return self.lu.solve(rhs), (0 if fresh else -1)
+
+    def step_result(self, ratio: float) -> None:
+        if ratio > 0.25:
+            self.lu = None  # slow or failed chord step: refresh the Jacobian
+
+    def fresh(self) -> bool:
+        return self.lu is None
+
+
+class _Krylov:
+    """GMRES on the exact Jacobian, right-preconditioned by a smoothed-aggregation AMG V-cycle.
+
+    The Jacobian is re-assembled (in place) every Newton step; the AMG hierarchy is rebuilt only
+    when the Krylov iterations grow (the Jacobian has drifted from the one it was built on).
+    """
+
+    name = "krylov"
+    restart = 30
+    max_krylov = 300  # per Newton step
+
+    def __init__(self, fb: ForceBalance, log=None):
+        self.fb, self.log = fb, log
+        self.J = None
+        self.ml = None
+        self.setups = 0
+        self.base_its = None  # iterations per decade of the first solve with the current hierarchy
+        self.rebuild = False
+
+    def _build(self):
+        import pyamg
+
+        t = time.perf_counter()
+        B = self.fb.rigid_modes()
+        self.ml = pyamg.smoothed_aggregation_solver(
+            self.J, B=B, symmetry="hermitian", strength=("symmetric", {"theta": 0.0}),
+            smooth=("jacobi", {"omega": 4.0 / 3.0}), max_coarse=500, keep=False)
+        self.setups += 1
+        self.base_its = None
+        if self.log:
+            self.log(f"relaxation: AMG hierarchy {len(self.ml.levels)} levels, operator complexity "
+                     f"{self.ml.operator_complexity():.2f} ({time.perf_counter() - t:.1f} s)")
+
+    def solve(self, ux, uy, rhs, eta):
+        self.J = self.fb.jacobian_bsr(ux, uy, out=None if self.J is None else self.J.data)
+        self.fb.diagonal_shift(self.J)
+        if self.ml is None or self.rebuild:
+            self.ml = None
+            self._build()
+            self.rebuild = False
+        M = self.ml.aspreconditioner(cycle="V")
+        count = [0]
+
+        def cb(_):
+            count[0] += 1
+
+        restart = self.restart
+        du, info = spla.gmres(self.J, rhs, rtol=eta, atol=0.0, restart=restart,
+                              maxiter=max(1, self.max_krylov // restart), M=M,
+                              callback=cb, callback_type="pr_norm")
+        its = count[0]
+        decades = max(-math.log10(max(eta, 1e-16)), 0.5)
+        per = its / decades
+        if self.base_its is None:
+            self.base_its = per
+        elif info != 0 or per > 2.0 * self.base_its + 2:
+            self.rebuild = True  # the hierarchy is stale: rebuild it for the next Newton step
+        return du, its
+
+    def step_result(self, ratio: float) -> None:
+        pass
+
+    def fresh(self) -> bool:
+        return True
+
+
+def _forcing(eta_prev: float | None, ratio: float | None, floor: float, eta_max: float = 0.1,
+             gamma: float = 0.9, alpha: float = 2.0) -> float:
+    """Eisenstat–Walker choice 2 with the usual safeguard; never tighter than ``floor``."""
+    if eta_prev is None or ratio is None:
+        eta = eta_max
+    else:
+        eta = gamma * ratio ** alpha
+        safe = gamma * eta_prev ** alpha
+        if safe > 0.1:
+            eta = max(eta, safe)
+        eta = min(eta, eta_max)
+    return float(min(max(eta, floor), eta_max))
 
 
 def relax(params: ModelParameters, grid: Grid, phi: np.ndarray, ux: np.ndarray, uy: np.ndarray,
           boundaries: Boundaries, tol: float = 1e-8, max_iter: int = 50, stress_scale: float | None = None,
-          log=None) -> RelaxationReport:
+          log=None, *, solver: str = "auto") -> RelaxationReport:
     """Newton-relax (ux, uy) in place to ∇·P = 0 at interior nodes, φ fixed.
 
     Convergence: max|∇·P|·Δ / stress_scale ≤ tol, where stress_scale defaults
-    to the largest |g_e P| of the initial state.
+    to the largest |g_e P| of the initial state. ``solver``: "direct" (SuperLU),
+    "krylov" (AMG-preconditioned GMRES, inexact Newton) or "auto" (direct below
+    ``DIRECT_MAX_UNKNOWNS`` unknowns).
     """
+    t_start = time.perf_counter()
+    if solver not in SOLVERS:
+        raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
     fb = ForceBalance(params, grid, phi, boundaries)
     fb.complete(ux, uy)
     nyi, nxi = fb.ni
     h = grid.spacing
+    if solver == "auto":
+        solver = "direct" if fb.unknowns <= DIRECT_MAX_UNKNOWNS else "krylov"
 
     def norm(res):
         return float(max(np.abs(res[0]).max(), np.abs(res[1]).max()))
@@ -130,26 +389,27 @@ def relax(params: ModelParameters, grid: Grid, phi: np.ndarray, ux: np.ndarray, 
         F = element_F(ux, uy, h)
         P = stress_on(fb.energy, F, params.j_min)
         stress_scale = float(max(np.abs(fb.g_e * p).max() for p in P)) or 1.0
+        del F, P
     if not stress_scale > 1e-300:  # a vanishing load: measure the residual in units of μ
         stress_scale = 1.0
     res = fb.residual(ux, uy)
     hist = [norm(res) * h / stress_scale]
+    lin = _Direct(fb) if solver == "direct" else _Krylov(fb, log)
+    lin_its = []
     it = 0
-    lu = None  # LU factors of the last Jacobian, reused while Newton converges fast (chord steps)
+    eta = None
+    r2_prev = None
     while hist[-1] > tol and it < max_iter:
         it += 1
         rhs = -np.stack([res[0], res[1]], axis=-1).reshape(-1)
-        if lu is None:
-            J = fb.jacobian(ux, uy)
-            diag = np.abs(J.diagonal())
-            J = J + sp.diags(np.where(diag < 1e-9 * diag.max(), diag.max() * 1e-9, 1e-12 * diag.max()))
-            if J.shape[0] <= 3_000_000:
-                lu = spla.splu(J.tocsc()).solve
-            else:  # pragma: no cover - very large grids: ILU-preconditioned GMRES
-                ilu = spla.spilu(J.tocsc(), drop_tol=1e-5, fill_factor=10)
-                M = spla.LinearOperator(J.shape, ilu.solve)
-                lu = lambda b, J=J, M=M: spla.gmres(J, b, M=M, rtol=1e-10, maxiter=500)[0]  # noqa: E731
-        du = lu(rhs)
+        r2 = float(np.linalg.norm(rhs))
+        # never ask the linear solve for more than the final tolerance needs (‖·‖∞ ≤ ‖·‖₂)
+        floor = min(0.5 * tol * stress_scale / h / r2, 0.1) if r2 > 0 else 0.1
+        eta = _forcing(eta, None if r2_prev is None else r2 / r2_prev, floor)
+        r2_prev = r2
+        du, k = lin.solve(ux, uy, rhs, eta)
+        del rhs
+        lin_its.append(int(k))
         du = du.reshape(nyi, nxi, 2)
         step = 1.0
         base = norm(res)
@@ -162,13 +422,17 @@ def relax(params: ModelParameters, grid: Grid, phi: np.ndarray, ux: np.ndarray, 
             if np.isfinite(norm(trial)) and norm(trial) < base:
                 break
             step *= 0.5
+        del du
         ux[...], uy[...] = tx, ty
+        del tx, ty
         res = trial
         hist.append(norm(res) * h / stress_scale)
         if log:
-            log(f"relaxation: Newton iteration {it}: residual {hist[-1]:.3e} (step {step:g})")
-        if hist[-1] > 0.25 * hist[-2]:
-            lu = None  # slow or failed chord step: refresh the Jacobian
+            extra = f", {k} GMRES iterations, η = {eta:.1e}" if lin.name == "krylov" else ""
+            log(f"relaxation: Newton iteration {it}: residual {hist[-1]:.3e} (step {step:g}{extra})")
+        lin.step_result(hist[-1] / hist[-2])
         if step < 1e-3 and hist[-1] >= hist[-2]:
             break
-    return RelaxationReport(hist[-1] <= tol, it, hist[-1], hist, stress_scale)
+    return RelaxationReport(hist[-1] <= tol, it, hist[-1], hist, stress_scale, solver=lin.name,
+                            linear_iterations=lin_its, preconditioner_setups=lin.setups,
+                            wall_s=time.perf_counter() - t_start, peak_rss_bytes=_peak_rss_bytes())

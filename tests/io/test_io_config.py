@@ -37,7 +37,10 @@ def test_defaults_are_the_documented_small_strip():
     assert c.model.energy == "neo-hookean" and c.model.degradation == "kkl" and c.model.kinetic == "g_delta"
     assert c.model.e_c == 0.1 and c.model.gamma0 is None and c.model.g_delta == 1e-2
     assert c.loading.w_over_gamma0 == 2.0 and c.loading.delta_y is None
-    assert c.time.dt == 8e-4
+    # time.dt = "auto": 0.9 × the light-mass limit of g_δ = 1e-2, 7 φ sub-steps under the diffusion limit
+    lim = c.model_params().stability_limits(0.2)
+    assert c.time.dt == pytest.approx(0.9 * lim.light_mass, rel=1e-12) and lim.light_mass < lim.elastic
+    assert c.time.phi_substeps == 7 and c.time.dt / 7 <= 0.9 * lim.diffusion
     assert c.setup.kind == "strip" and c.setup.crack_length == 40.0 and c.setup.treadmill is True
     assert c.run.backend == "cpu" and c.run.dtype == "float64" and c.run.max_steps is None
     assert c.output.fields_every == 200.0 and c.output.keep_checkpoints == 2
@@ -93,7 +96,8 @@ BAD = [
     ("[run]\nbackend = 'gpu'\n", "run.backend", "one of 'cpu', 'reference', 'cuda'"),
     ("[model]\ne_c = 0.1\ngamma0 = 0.3\n", "model.e_c", "not both"),
     ("[loading]\nw_over_gamma0 = 2.0\ndelta_y = 0.5\n", "loading.delta_y", "not both"),
-    ("[time]\ndt = 0.01\n", "time.dt", "unstable"),
+    ("[time]\ndt = 0.05\n", "time.dt", "unstable"),
+    ("[time]\ndt = 0.01\nphi_substeps = 1\n", "time.dt", "phi_substeps"),
     ("[model]\nkinetic = 'g'\n", "time.dt", "light-mass"),  # vanishing mass at the default dt
     ("[grid]\nheight = 40.1\n", "grid.height", "whole multiple of grid.spacing"),
     ("[grid]\nwidth = 0.2\n", "grid.width", "at least 3 nodes"),
@@ -278,7 +282,7 @@ def test_hash_is_stable_and_ignores_only_the_excluded_keys():
 def test_diff_configs_lists_dotted_keys():
     a = Config()
     b = load_config(None, ["model.beta=2.8", "run.threads=2", "grid.width=100.0"])
-    assert diff_configs(a, b) == ["model.beta", "grid.width", "setup.crack_length", "run.threads"]
+    assert diff_configs(a, b) == ["model.beta", "grid.width", "time.phi_substeps", "setup.crack_length", "run.threads"]
     assert diff_configs(a, b, hashed_only=True) == ["model.beta", "grid.width", "setup.crack_length"]
     assert diff_configs(a, a) == []
 

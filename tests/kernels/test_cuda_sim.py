@@ -29,6 +29,12 @@ _CASES = [
      1e-12),
     # storage in float32: arithmetic is float64 in both, values rounded where stored
     ("nh-kkl-mixed-f32", "neo-hookean", "kkl", "g_delta", ("mirror", "fixed"), "float32", 9, 7, [3], (2, 2), 1e-5),
+    # φ sub-steps (last entry: phi_substeps): on a damaged grid (band = every interior row), and on a band of
+    # three rows around an intact-elsewhere crack row; dt is then 0.8 × the mechanical limit
+    ("nh-kkl-substeps", "neo-hookean", "kkl", "g_delta", ("mirror", "fixed"), "float64", 9, 9, [2, 1], (4, 2),
+     1e-12, 3),
+    ("lin-mod-substeps-band", "linear", "modified", "g_delta", ("fixed", "mirror"), "float64", 10, 11, [3], (4, 2),
+     1e-12, 4),
 ]
 
 _SCRIPT = r"""
@@ -61,15 +67,19 @@ def state(grid, dtype):
     return State(*(getattr(s, k).astype(dtype) for k in FIELDS), step=s.step, dissipated=s.dissipated)
 
 out = {}
-for (cid, energy, degr, kin, bcs, dtype, nx, ny, calls, block, tol) in json.loads(sys.argv[1]):
+for (cid, energy, degr, kin, bcs, dtype, nx, ny, calls, block, tol, *sub) in json.loads(sys.argv[1]):
+    k = sub[0] if sub else 1
     p = ModelParameters(energy=energy, degradation=degr, kinetic=kin, e_c=0.1, g_delta=0.05)
     g = Grid(nx, ny, 0.2)
-    dt = 0.8 * p.stability_limits(g.spacing).dt_max
+    dt = 0.8 * p.stability_limits(g.spacing, phi_substeps=k).dt_max
     eta = np.linspace(0.05, 0.3, nx)
     b = Boundaries(*bcs)
     s0 = state(g, np.dtype(dtype))
-    ref = ReferenceStepper(p, g, dt, b, eta).step(s0.copy(), sum(calls))
-    st = CudaStepper(p, g, dt, b, eta, block=tuple(block))
+    if "band" in cid:  # intact but for the crack row: the sub-stepped band is rows ny//2 − 1 … ny//2 + 1
+        s0.phi[...] = 1.0
+        s0.phi[ny // 2, : nx // 2] = 0.02
+    ref = ReferenceStepper(p, g, dt, b, eta, phi_substeps=k).step(s0.copy(), sum(calls))
+    st = CudaStepper(p, g, dt, b, eta, block=tuple(block), phi_substeps=k)
     got = s0.copy()
     ids = {k: id(getattr(got, k)) for k in FIELDS}
     for n in calls:
@@ -194,11 +204,12 @@ except Exception as exc:  # no NVVM/NVRTC libraries on this machine
 out = {}
 for energy, degr, kin, dtype in (("neo-hookean", "kkl", "g_delta", "float64"), ("linear", "modified", "one", "float32")):
     en = kc.ENERGIES[energy]
-    k1, k2 = kc._build(en.energy, en.stress, kc.DEGRADATIONS[degr].fn, kc.KINETICS[kin].fn, np.dtype(dtype),
-                       kc.DEFAULT_BLOCK)
+    k1, k2, _ = kc._build(en.energy, en.stress, kc.DEGRADATIONS[degr].fn, kc.KINETICS[kin].fn, np.dtype(dtype),
+                          kc.DEFAULT_BLOCK)
     st = types.float32 if dtype == "float32" else types.float64
     A3, A1 = types.Array(st, 3, "C"), types.Array(types.float64, 1, "C")
-    p1, _ = cuda.compile_ptx(k1.py_func, (A3, A3, A3, A1, A1, A1), cc=(9, 0))
+    I1, A2 = types.Array(types.int64, 1, "C"), types.Array(st, 2, "C")
+    p1, _ = cuda.compile_ptx(k1.py_func, (A3, A3, A3, A1, A1, A1, I1, A2), cc=(9, 0))
     p2, _ = cuda.compile_ptx(k2.py_func, (A3, A1), cc=(9, 0))
     ncall = lambda ptx: len(re.findall(r"^\s*call\b", ptx, re.M))  # noqa: E731
     out[f"{energy}-{dtype}"] = [ncall(p1), ncall(p2), len(p1), len(p2)]

@@ -99,13 +99,54 @@ def test_unstable_dt_message_contains_computed_limit():
 def test_light_mass_limit_binds_for_small_g_delta():
     p = ModelParameters(g_delta=1e-6)
     lim = p.stability_limits(0.2)
-    fmin = 1e-6 / (1 + 1e-6)
-    assert lim.light_mass == pytest.approx(lim.elastic * math.sqrt(fmin / 0.75), rel=1e-12)
-    assert lim.binding() == "light_mass"
+    assert lim.binding() == "light_mass" and lim.light_mass < 0.01 * lim.elastic
     with pytest.raises(ParameterError) as info:
         p.check_time_step(8e-4, 0.2)
     msg = str(info.value)
     assert f"{lim.light_mass:.3g}" in msg and "light-mass" in msg and "g_delta" in msg
+
+
+@pytest.mark.parametrize("energy", ["linear", "neo-hookean"])
+@pytest.mark.parametrize("factor,stable", [(0.95, True), (1.05, False), (1.1, False)])
+def test_light_mass_limit_is_sharp_on_a_broken_node(energy, factor, stable):
+    """One broken node (φ = 0, mass f_min = g_δ/(1+g_δ)) in an intact lattice, its displacement kicked:
+    stable at 0.95 × the light-mass limit, blown up within 2000 steps at 1.05× and 1.1×. (The older
+    lattice-mode estimate C_B Δ/(2c_d)·√(f_min/¾) was 0.56 × this true limit.) β = 1000 keeps the
+    diffusion limit (10 ξ/c_s) far away; the elastic limit is 15 × larger."""
+    from dynfrac.kernels import Boundaries, Grid, State, make_stepper
+
+    p = ModelParameters(energy=energy, degradation="kkl", kinetic="g_delta", g_delta=1e-3, beta=1000.0)
+    grid = Grid(21, 21, 0.2)
+    lim = p.stability_limits(grid.spacing)
+    assert lim.binding() == "light_mass" and lim.light_mass < lim.elastic / 10
+    s = State.zeros(grid)
+    s.phi[10, 10] = 0.0
+    s.ux[10, 10], s.uy[10, 10] = 1e-3, -0.7e-3
+    st = make_stepper("cpu", p, grid, factor * lim.light_mass, Boundaries("fixed", "fixed"), check_stability=False)
+    big = 0.0
+    for _ in range(40):
+        st.step(s, 50)
+        big = max(big, float(np.nanmax(np.abs(s.ux))), 0.0 if s.is_finite() else np.inf)
+        if big > 1.0:
+            break
+    if stable:
+        assert big < 1e-2, big
+    else:
+        assert big > 1.0, big
+
+
+def test_strained_elastic_limit_uses_the_tangent_stiffness():
+    """Neo-Hookean under a uniaxial y-stretch s is softer (C_xxxx = 1 + 3/(1+s)², C_yyyy = 1 + 3/(1+s)⁴ in
+    μ): the strained lattice's limit is C_B Δ/(2√C_xxxx) > the unstrained C_B Δ/4, so the unstrained
+    one binds; the linear energy's limit does not depend on the strain."""
+    from dynfrac.model.stability import elastic_limit
+
+    cb = math.sqrt(3.0)
+    for s in (0.1, 0.5):
+        assert elastic_limit("neo-hookean", 0.2, (s,)) == pytest.approx(cb * 0.2 / (2 * math.sqrt(1 + 3 / (1 + s) ** 2)),
+                                                                          rel=1e-6)
+        assert elastic_limit("linear", 0.2, (s,)) == pytest.approx(cb * 0.2 / 4.0, rel=1e-6)
+    assert ModelParameters().stability_limits(0.2, strain=0.5).elastic == pytest.approx(cb * 0.2 / 4.0, rel=1e-6)
 
 
 @pytest.mark.parametrize("dt", [8e-4, 1e-5, 1e-9])

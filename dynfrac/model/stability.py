@@ -1,0 +1,124 @@
+"""Explicit stability limits of the scheme, from the tangent stiffness of the strain energy.
+
+Units: Δ in ξ, time in ξ/c_s, moduli in μ (ρ = 1). Pointwise: no arrays of the grid.
+
+The discrete gradient of Eq. (A.5) has the Fourier symbol D = (2/Δ) e^{iθ} d with
+d = (sin(a/2) cos(b/2), cos(a/2) sin(b/2)), (a, b) = (k_x Δ, k_y Δ); d fills the square
+|d_x ± d_y| ≤ 1 whose vertices are ±e_x, ±e_y. For a uniform state of deformation gradient F
+the lattice's squared frequency is the largest eigenvalue of the acoustic matrix
+A(d)_ij = C_iαjβ(F) d_α d_β times 4/Δ², C = ∂²e/∂F∂F the tangent modulus. λ_max(A(d)) is a
+maximum of quadratic forms convex in d (strong ellipticity), so its largest value on the square is
+at a vertex: ω_max² = (4/Δ²) max(λ_max A(e_x), λ_max A(e_y)). With the Beeman constant
+C_B = √3 (``beeman_stability_constant``), Δt ≤ C_B/ω_max: at F = I, linear or neo-Hookean, this is
+C_B Δ/(2 c_d), c_d = 2; a stretched neo-Hookean far field is softer along x and y, so the strained
+limit is evaluated and the smaller one kept.
+
+Light mass. A node of mass f Δ² (f = f_min at φ = 0) whose four elements have g_e ≤ ¾ (its own
+g = 0, three intact corners) and whose neighbours are heavy (f ≈ 1, effectively fixed on its time
+scale) oscillates at ω² = λ_max(K)/(f Δ²), K = Σ_elements g_e ¼ Σ... = ¾ (A(e_x) + A(e_y)) its own
+stiffness (each element sees the node's displacement δ through δF = (δ/2Δ) u ⊗ (±1, ±1)).
+For the linear energy K = 3.75 I: Δt ≤ C_B Δ √(f_min/3.75), 1.79× the older lattice-mode estimate
+C_B Δ/(2c_d) √(f_min/¾). Damaged elements compressed into the J < J_min branch of the neo-Hookean
+energy are much stiffer (e_JJ = 24/(J + J_min)⁴, up to 1.5·10⁴ at J = 0); their stiffness is g_e C with
+g_e → 0 in broken material, which no load-time bound can see: the run's finite-state guard stops such
+a run (exit 3) with its last good checkpoint.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .energies import ENERGIES
+
+#: safety fraction applied to every limit when a time step is checked or chosen
+SAFETY = 0.9
+
+
+def tangent_modulus(energy: str, F: tuple[float, float, float, float], j_min: float = 0.2,
+                    h: float = 1e-6) -> np.ndarray:
+    """C[a, b] = ∂P_a/∂F_b (μ) at F, components ordered (xx, xy, yx, yy); central differences of the
+    energy's own stress function (relative error ~1e-9)."""
+    stress = ENERGIES[energy].stress.py_func
+    C = np.zeros((4, 4))
+    for b in range(4):
+        Fp, Fm = list(F), list(F)
+        Fp[b] += h
+        Fm[b] -= h
+        C[:, b] = (np.array(stress(*Fp, j_min)) - np.array(stress(*Fm, j_min))) / (2.0 * h)
+    return 0.5 * (C + C.T)
+
+
+def acoustic_matrices(C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A(e_x), A(e_y): A(n)_ij = C_iαjβ n_α n_β (2 × 2, μ)."""
+    ax = C[np.ix_([0, 2], [0, 2])]  # (xx, yx): derivatives along x
+    ay = C[np.ix_([1, 3], [1, 3])]  # (xy, yy): derivatives along y
+    return ax, ay
+
+
+def _lam_max(a: np.ndarray) -> float:
+    return float(np.max(np.linalg.eigvalsh(a)))
+
+
+@dataclass(frozen=True)
+class StabilityLimits:
+    """Largest stable Δt (ξ/c_s) of each explicit mechanism, for one Δ (before the safety fraction).
+
+    ``diffusion`` is the limit of one forward-Euler φ step; with ``phi_substeps`` = k sub-steps per
+    step the step may be k times longer (``diffusion_substepped``).
+    """
+
+    elastic: float  #: fastest lattice mode of intact material at F = I and at the far-field strain
+    diffusion: float  #: forward Euler for φ: Δ² / (4 χ κ)
+    light_mass: float  #: a broken node of mass f_min on its own stiffness (≤ elastic)
+    phi_substeps: int = 1
+
+    @property
+    def mechanical(self) -> float:
+        return min(self.elastic, self.light_mass)
+
+    @property
+    def diffusion_substepped(self) -> float:
+        return self.diffusion * self.phi_substeps
+
+    @property
+    def dt_max(self) -> float:
+        return min(self.mechanical, self.diffusion_substepped)
+
+    def as_dict(self) -> dict:
+        return {"elastic": self.elastic, "diffusion": self.diffusion, "light_mass": self.light_mass,
+                "phi_substeps": self.phi_substeps, "binding": self.binding(), "dt_max": self.dt_max}
+
+    def binding(self) -> str:
+        d = {"elastic": self.elastic, "diffusion": self.diffusion_substepped, "light_mass": self.light_mass}
+        return min(d, key=d.get)
+
+
+def elastic_limit(energy: str, spacing: float, strains=(0.0,), j_min: float = 0.2, c_b: float = math.sqrt(3.0)) -> float:
+    """C_B/ω_max of intact material, minimised over uniaxial y-strains ``strains`` (F = diag(1, 1+s))."""
+    best = math.inf
+    for s in strains:
+        ax, ay = acoustic_matrices(tangent_modulus(energy, (1.0, 0.0, 0.0, 1.0 + s), j_min))
+        lam = max(_lam_max(ax), _lam_max(ay))
+        best = min(best, c_b * spacing / (2.0 * math.sqrt(lam)))
+    return best
+
+
+def light_mass_limit(energy: str, spacing: float, f_min: float, strains=(0.0,), j_min: float = 0.2,
+                     c_b: float = math.sqrt(3.0)) -> float:
+    """C_B Δ √(f_min/λ_max(K)), K = ¾ (A(e_x) + A(e_y)) the own stiffness of a broken node beside intact
+    material, minimised over the strains; 0 for a massless node."""
+    if f_min <= 0.0:
+        return 0.0
+    best = math.inf
+    for s in strains:
+        ax, ay = acoustic_matrices(tangent_modulus(energy, (1.0, 0.0, 0.0, 1.0 + s), j_min))
+        lam = _lam_max(0.75 * (ax + ay))
+        best = min(best, c_b * spacing * math.sqrt(f_min / lam))
+    return best
+
+
+def substeps_for(dt: float, diffusion: float, safety: float = SAFETY) -> int:
+    """Fewest φ sub-steps k with dt/k ≤ safety × the diffusion limit."""
+    return max(1, math.ceil(dt / (safety * diffusion) * (1.0 - 1e-12)))
