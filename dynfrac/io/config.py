@@ -688,8 +688,14 @@ def _choices(section: str, key: str) -> list[str] | None:
     return None
 
 
+#: keys that take a number or the string "auto": their allowed values, as the reference writes them
+_AUTO_KEYS = {("time", "dt"): 'a number > 0, or "auto"', ("time", "phi_substeps"): 'an integer in [1, 1000], or "auto"'}
+
+
 def _allowed(section: str, key: str, with_type: bool = True) -> str:
     """'a number > 0 and ≤ 5', 'one of 'a', 'b'', 'true or false' (+ ' or omitted')."""
+    if (section, key) in _AUTO_KEYS:
+        return _AUTO_KEYS[(section, key)]
     info = SECTIONS[section].model_fields[key]
     base, optional = _base_type(info.annotation)
     choices = _choices(section, key)
@@ -900,6 +906,10 @@ def diff_configs(a: Config, b: Config, hashed_only: bool = False) -> list[str]:
 
 # --------------------------------------------------------------------------- reference
 def _type_name(annotation) -> str:
+    args = typing.get_args(annotation)
+    if any(typing.get_origin(a) is Literal and typing.get_args(a) == ("auto",) for a in args):
+        base = next(a for a in args if typing.get_origin(a) is not Literal)
+        return {float: "float", int: "integer"}.get(base, str(base)) + ' or "auto"'
     base, optional = _base_type(annotation)
     if typing.get_origin(base) is Literal:
         name = "string"

@@ -62,7 +62,7 @@ import numpy as np
 from numba import prange
 
 from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
-from .common import MIRROR, Boundaries, Grid, State, StepConstants
+from .common import MIRROR, PHI_BAND_TOL, Boundaries, Grid, State, StepConstants
 
 _OPTS = dict(parallel=True, nogil=True, error_model="numpy")
 _HELP = dict(nogil=True, error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
@@ -524,7 +524,7 @@ def _nonzero_spans(eta: np.ndarray) -> np.ndarray:
 
 def _band_of(rmin: np.ndarray) -> tuple[int, int] | None:
     """The sub-stepped node rows [ja, jb) from the per-row minima of φ (``reference.phi_band``)."""
-    damaged = np.flatnonzero(rmin < 1.0)
+    damaged = np.flatnonzero(rmin < 1.0 - PHI_BAND_TOL)
     if damaged.size == 0:
         return None
     ny = rmin.shape[0]

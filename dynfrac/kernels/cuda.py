@@ -43,7 +43,7 @@ import numpy as np
 
 from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
 from . import BackendUnavailable
-from .common import MIRROR, Boundaries, Grid, State, StepConstants
+from .common import MIRROR, PHI_BAND_TOL, Boundaries, Grid, State, StepConstants
 
 try:  # the simulator must be chosen (NUMBA_ENABLE_CUDASIM=1) before this import
     import numba
@@ -459,7 +459,7 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
             lo = -1
             hi = -1
             for j in range(ny):
-                if rmin[j] < 1.0:
+                if rmin[j] < 1.0 - PHI_BAND_TOL:
                     if lo < 0:
                         lo = j
                     hi = j

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
-from .common import FIXED, MIRROR, Boundaries, Grid, State, StepConstants
+from .common import FIXED, MIRROR, PHI_BAND_TOL, Boundaries, Grid, State, StepConstants
 from .pointwise import energy_on, stress_on
 
 
@@ -72,13 +72,17 @@ def _columns(new: np.ndarray, old: np.ndarray, bcs: Boundaries) -> None:
 
 def phi_band(phi: np.ndarray) -> tuple[int, int] | None:
     """The node rows [ja, jb) whose φ is sub-stepped: every interior row within one row of a row
-    holding some φ < 1 (one enclosing range); None when φ ≡ 1.
+    holding some φ < 1 − PHI_BAND_TOL (one enclosing range); None when there is none.
 
-    Outside the band φ and its neighbour rows are 1, so ∇²φ = 0 there and one forward-Euler
-    step (reaction only) is free of the diffusion limit; rows ja − 1 and jb stay at φ_n during
-    the sub-steps. Every backend sub-steps exactly these rows.
+    Outside the band φ and its neighbour rows are within PHI_BAND_TOL of 1, so ∇²φ ≈ 0 there and
+    one forward-Euler step (reaction only) is free of the diffusion limit; a row whose φ drifts
+    below 1 − PHI_BAND_TOL joins the band at the next step, so what the long step can do to the
+    tail of a profile is bounded by a few PHI_BAND_TOL. (The KKL profile's tail, 1 − φ ∝
+    e^{−√6 |y|/ξ}, stays below 1 in float64 out to |y| ≈ 15ξ: without the tolerance the band would
+    be most of a small strip.) Rows ja − 1 and jb stay at φ_n during the sub-steps. Every backend
+    sub-steps exactly these rows.
     """
-    damaged = np.flatnonzero(np.min(phi, axis=1) < 1.0)
+    damaged = np.flatnonzero(np.min(phi, axis=1) < 1.0 - PHI_BAND_TOL)
     if damaged.size == 0:
         return None
     ny = phi.shape[0]

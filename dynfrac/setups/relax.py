@@ -239,18 +239,32 @@ class ForceBalance:
         J.data[p, 0, 0] += shift[:, 0]
         J.data[p, 1, 1] += shift[:, 1]
 
-    def rigid_modes(self) -> np.ndarray:
-        """Near-null space for AMG: the two translations and the rotation, (2n, 3), interleaved."""
+    def near_null_space(self) -> np.ndarray:
+        """Near-null space for AMG, (2n, 6), interleaved: the two translations and the rotation,
+        and the same three for the hourglass modes.
+
+        The element gradient (A.5) averages the corner differences, so the checkerboard
+        s = (−1)^(i+j) times a constant vector has F = I in every element: the Jacobian has a
+        second, oscillatory family of low-energy modes, s·(smooth field), whose zero-energy
+        members are s·e_x, s·e_y and s·(x, −y) (the rigid modes of the swapped gradient
+        (∂_y, ∂_x) that F sees). Without them the AMG V-cycle barely reduces these modes
+        (≈ 190 GMRES iterations for 10⁻⁸ on a 200×400 strip, 12–17 with them).
+        """
         nyi, nxi = self.ni
         h = self.grid.spacing
-        y, x = np.meshgrid((np.arange(nyi) - 0.5 * (nyi - 1)) * h, (np.arange(nxi) - 0.5 * (nxi - 1)) * h,
-                           indexing="ij")
-        B = np.zeros((nyi * nxi, 2, 3))
-        B[:, 0, 0] = 1.0
-        B[:, 1, 1] = 1.0
-        B[:, 0, 2] = -y.reshape(-1)
-        B[:, 1, 2] = x.reshape(-1)
-        return B.reshape(-1, 3)
+        y = ((np.arange(nyi) - 0.5 * (nyi - 1)) * h)[:, None]
+        x = ((np.arange(nxi) - 0.5 * (nxi - 1)) * h)[None, :]
+        s = 1.0 - 2.0 * ((np.arange(nyi)[:, None] + np.arange(nxi)[None, :]) % 2)
+        B = np.zeros((nyi, nxi, 2, 6))
+        B[..., 0, 0] = 1.0
+        B[..., 1, 1] = 1.0
+        B[..., 0, 2] = -y
+        B[..., 1, 2] = x
+        B[..., 0, 3] = s
+        B[..., 1, 4] = s
+        B[..., 0, 5] = s * x
+        B[..., 1, 5] = -s * y
+        return B.reshape(-1, 6)
 
 
 # --------------------------------------------------------------------------- linear solvers
@@ -305,10 +319,16 @@ class _Krylov:
         import pyamg
 
         t = time.perf_counter()
-        B = self.fb.rigid_modes()
-        self.ml = pyamg.smoothed_aggregation_solver(
-            self.J, B=B, symmetry="hermitian", strength=("symmetric", {"theta": 0.0}),
-            smooth=("jacobi", {"omega": 4.0 / 3.0}), max_coarse=500, keep=False)
+        B = self.fb.near_null_space()
+        rng = np.random.get_state()  # pyamg's spectral-radius estimates start from np.random.rand:
+        np.random.seed(12345)         # seed them, so that the relaxed state is reproducible bit for bit
+        try:
+            self.ml = pyamg.smoothed_aggregation_solver(
+                self.J, B=B, symmetry="hermitian", strength=("symmetric", {"theta": 0.0}),
+                smooth=("jacobi", {"omega": 4.0 / 3.0}), max_coarse=500, keep=False)
+        finally:
+            np.random.set_state(rng)
+        del B
         self.setups += 1
         self.base_its = None
         if self.log:

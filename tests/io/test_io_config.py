@@ -46,7 +46,7 @@ def test_defaults_are_the_documented_small_strip():
     assert c.output.fields_every == 200.0 and c.output.keep_checkpoints == 2
     p = c.model_params()
     assert math.isclose(p.Gamma0, 0.2866, rel_tol=1e-3)
-    p.check_time_step(c.time.dt, c.grid.spacing)  # must not raise
+    p.check_time_step(c.time.dt, c.grid.spacing, phi_substeps=c.time.phi_substeps)  # must not raise
     assert 0.0 < c.delta_y() < 0.5 * c.grid.height
 
 
@@ -283,7 +283,7 @@ def test_diff_configs_lists_dotted_keys():
     a = Config()
     b = load_config(None, ["model.beta=2.8", "run.threads=2", "grid.width=100.0"])
     assert diff_configs(a, b) == ["model.beta", "grid.width", "time.phi_substeps", "setup.crack_length", "run.threads"]
-    assert diff_configs(a, b, hashed_only=True) == ["model.beta", "grid.width", "setup.crack_length"]
+    assert diff_configs(a, b, hashed_only=True) == ["model.beta", "grid.width", "time.phi_substeps", "setup.crack_length"]
     assert diff_configs(a, a) == []
 
 
