@@ -9,7 +9,11 @@ force evaluations):
 * ``pass1``: F and e of every element from u_n, the φ update (forward Euler
   + irreversibility), g(φ_{n+1}) averaged on elements, the first force
   ∇·P(u_n, φ_{n+1}), a_n (stored in place of a_{n−1}), u_{n+1} and the
-  velocity's partial Beeman sum, and the block's share of Σ(Δφ)²;
+  velocity's partial Beeman sum, and the block's share of Σ G Δφ (the dissipated energy);
+* with ``phi_substeps`` = k > 1, before pass 1: the row minima of φ_n, the damaged band
+  (``reference.phi_band``, found on the device), e at the band's nodes and k sub-step launches of
+  φ on it (u_n, v_n frozen; their Σ G Δφ accumulated per node); pass 1 then takes φ_{n+1} of the
+  band's rows from the sub-steps;
 * ``pass2``: the second force ∇·P(u_{n+1}, φ_{n+1}) and v_{n+1}.
 
 Layout: one thread per interior node, 2-D blocks of ``block = (bx, by)``
@@ -25,7 +29,7 @@ Device memory: φ, u_x, u_y, v_x, v_y as one (5, ny, nx) array, twice (the two
 buffers alternate between steps; rows 0 and ny−1 and 'fixed' columns are
 identical in both and never written), a_x, a_y as one (2, ny, nx) array
 updated in place, η per column, the step constants as a small float64 array
-(so a launch has six arguments), and one float64 partial sum of (Δφ)² per
+(so a launch has eight arguments), and one float64 partial sum of G Δφ per
 block, accumulated over the steps of a call (deterministic, no atomics) and
 summed on the host at exit.
 

@@ -10,13 +10,14 @@ A(d)_ij = C_iαjβ(F) d_α d_β times 4/Δ², C = ∂²e/∂F∂F the tangent mo
 maximum of quadratic forms convex in d (strong ellipticity), so its largest value on the square is
 at a vertex: ω_max² = (4/Δ²) max(λ_max A(e_x), λ_max A(e_y)). With the Beeman constant
 C_B = √3 (``beeman_stability_constant``), Δt ≤ C_B/ω_max: at F = I, linear or neo-Hookean, this is
-C_B Δ/(2 c_d), c_d = 2; a stretched neo-Hookean far field is softer along x and y, so the strained
-limit is evaluated and the smaller one kept.
+C_B Δ/(2 c_d), c_d = 2. A stretched neo-Hookean far field (F = diag(1, 1+s)) is softer, but the same
+stretch beside a free surface, laterally contracted to J = 1, is stiffer along x (C_xxxx = 1 + 3(1+s)²):
+at the grips' strain both states are evaluated and the smallest limit kept (``elastic_states``). A
+prestrained 𝒲/Γ0 = 50 strip (s = 1.16) that blew up at 0.87 × the unstrained limit is refused by it.
 
 Light mass. A node of mass f Δ² (f = f_min at φ = 0) whose four elements have g_e ≤ ¾ (its own
 g = 0, three intact corners) and whose neighbours are heavy (f ≈ 1, effectively fixed on its time
-scale) oscillates at ω² = λ_max(K)/(f Δ²), K = Σ_elements g_e ¼ Σ... = ¾ (A(e_x) + A(e_y)) its own
-stiffness (each element sees the node's displacement δ through δF = (δ/2Δ) u ⊗ (±1, ±1)).
+scale) oscillates at ω² = λ_max(K)/(f Δ²), K = ¾ (A(e_x) + A(e_y)) its own stiffness (each element sees the node's displacement δ through δF = (δ/2Δ) u ⊗ (±1, ±1)).
 For the linear energy K = 3.75 I: Δt ≤ C_B Δ √(f_min/3.75), 1.79× the older lattice-mode estimate
 C_B Δ/(2c_d) √(f_min/¾). Damaged elements compressed into the J < J_min branch of the neo-Hookean
 energy are much stiffer (e_JJ = 24/(J + J_min)⁴, up to 1.5·10⁴ at J = 0); their stiffness is g_e C with
@@ -95,11 +96,24 @@ class StabilityLimits:
         return min(d, key=d.get)
 
 
-def elastic_limit(energy: str, spacing: float, strains=(0.0,), j_min: float = 0.2, c_b: float = math.sqrt(3.0)) -> float:
-    """C_B/ω_max of intact material, minimised over uniaxial y-strains ``strains`` (F = diag(1, 1+s))."""
-    best = math.inf
+def elastic_states(strains) -> list[tuple[float, float, float, float]]:
+    """The deformation gradients the elastic limit is evaluated at, for each y-strain s: the grips'
+    F = diag(1, 1+s) and the laterally free F = diag(1/(1+s), 1+s) (J = 1) of material beside a free
+    surface — crack faces and the tip region, where the stretched incompressible solid contracts in x
+    and is stiffer along x than anywhere in the far field (C_xxxx = 1 + 3(1+s)² for the neo-Hookean)."""
+    out = []
     for s in strains:
-        ax, ay = acoustic_matrices(tangent_modulus(energy, (1.0, 0.0, 0.0, 1.0 + s), j_min))
+        out.append((1.0, 0.0, 0.0, 1.0 + s))
+        if s > 0.0:
+            out.append((1.0 / (1.0 + s), 0.0, 0.0, 1.0 + s))
+    return out
+
+
+def elastic_limit(energy: str, spacing: float, strains=(0.0,), j_min: float = 0.2, c_b: float = math.sqrt(3.0)) -> float:
+    """C_B/ω_max of intact material, minimised over the states of ``elastic_states(strains)``."""
+    best = math.inf
+    for F in elastic_states(strains):
+        ax, ay = acoustic_matrices(tangent_modulus(energy, F, j_min))
         lam = max(_lam_max(ax), _lam_max(ay))
         best = min(best, c_b * spacing / (2.0 * math.sqrt(lam)))
     return best

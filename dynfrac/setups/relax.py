@@ -325,7 +325,9 @@ class _Krylov:
         try:
             self.ml = pyamg.smoothed_aggregation_solver(
                 self.J, B=B, symmetry="hermitian", strength=("symmetric", {"theta": 0.0}),
-                smooth=("jacobi", {"omega": 4.0 / 3.0}), max_coarse=500, keep=False)
+                smooth=("jacobi", {"omega": 4.0 / 3.0}), improve_candidates=None,
+                presmoother=("block_gauss_seidel", {"sweep": "forward"}),
+                postsmoother=("block_gauss_seidel", {"sweep": "backward"}), max_coarse=500, keep=False)
         finally:
             np.random.set_state(rng)
         del B
@@ -418,15 +420,14 @@ def relax(params: ModelParameters, grid: Grid, phi: np.ndarray, ux: np.ndarray, 
     lin_its = []
     it = 0
     eta = None
-    r2_prev = None
     while hist[-1] > tol and it < max_iter:
         it += 1
         rhs = -np.stack([res[0], res[1]], axis=-1).reshape(-1)
         r2 = float(np.linalg.norm(rhs))
         # never ask the linear solve for more than the final tolerance needs (‖·‖∞ ≤ ‖·‖₂)
         floor = min(0.5 * tol * stress_scale / h / r2, 0.1) if r2 > 0 else 0.1
-        eta = _forcing(eta, None if r2_prev is None else r2 / r2_prev, floor)
-        r2_prev = r2
+        # forcing from the decrease of ‖r‖∞ (what the stopping test measures; ‖r‖₂ falls faster)
+        eta = _forcing(eta, hist[-1] / hist[-2] if len(hist) > 1 else None, floor)
         du, k = lin.solve(ux, uy, rhs, eta)
         del rhs
         lin_its.append(int(k))

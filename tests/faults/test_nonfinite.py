@@ -5,10 +5,11 @@ Policy (docs/RELIABILITY.md): ``--resume`` after such a stop restarts from the l
 checkpoint; the computation being deterministic, an unchanged configuration stops again at the
 same step (it never continues past a non-finite state); a changed one needs ``--force``.
 
-- A real blow-up: kinetic 'one', β = 28 (so that the elastic CFL limit binds), Δt = 0.15 (0.87 × the
-  limit computed for the unstrained material) under 𝒲/Γ0 = 50: the strained, breaking strip is stiffer than
-  the limit assumes and goes non-finite in the first tick (400 steps). (Until φ was clamped at 0, kinetic
-  'one' at 𝒲/Γ0 = 200 and the default Δt did; that no longer blows up.)
+- A real blow-up at an accepted Δt: g_δ = 10⁻³ under 𝒲/Γ0 = 200 (grip strain ≈ 3) with time.dt = "auto"
+  (0.9 × the light-mass limit, which is computed at F = I and at the grips' strain, not at the far larger
+  local stretch beside the crack): the breaking strip goes non-finite in the first tick (100 steps).
+  (Kinetic 'one', β = 28, Δt = 0.15 under 𝒲/Γ0 = 50 used to be the recipe; the strain-aware elastic limit
+  now refuses that Δt — 0.9 × 0.0896 is allowed — and at the allowed Δt that strip runs to d/H = 1.77.)
 - An injected one, mid-run: the ``nan-at-step`` fault puts a NaN into v_x at the centre node; the
   run directory left behind is a correct prefix of the uninterrupted run, and resuming without the
   fault ends bit for bit equal to it — the good checkpoint was kept and not polluted.
@@ -38,7 +39,7 @@ def check_stop(r, run, step, dt=8e-4):
     assert_no_traceback(r.stderr)
     assert not error_lines(r.stderr)
     field, s, t, j, i = stop_line(r.stderr)
-    assert s == step and abs(t - step * dt) < 1e-9
+    assert s == step and abs(t - step * dt) <= 1e-5 * max(1.0, step * dt)  # the message prints 6 digits
     with np.load(run / "diagnostic_snapshot.npz") as z:
         assert int(z["step"]) == step and not np.isfinite(z[field][j, i])
         assert np.isfinite(z[field]).sum() < z[field].size  # the bad state itself, for a post-mortem
@@ -48,16 +49,20 @@ def check_stop(r, run, step, dt=8e-4):
 def real_blow_up_stops_and_resume_stops_again(tmp_path):
     tmp_path.mkdir()
     run = tmp_path / "run"
-    blow = ("--set", "model.kinetic=one", "--set", "model.beta=28", "--set", "time.dt=0.15",
-            "--set", "loading.w_over_gamma0=50.0", "--set", "output.timeseries_every=400")
+    from dynfrac.io import load_config
+
+    over = ["model.g_delta=0.001", "loading.w_over_gamma0=200.0", "time.dt=auto", "time.phi_substeps=auto",
+            "output.timeseries_every=100"]
+    blow = tuple(x for o in over for x in ("--set", o))
+    dt = load_config(STRIP, over).time.dt
     r = dynfrac("run", STRIP, "--out", run, *blow)
-    check_stop(r, run, 400, dt=0.15)
+    check_stop(r, run, 100, dt=dt)
     (ck,) = list_checkpoints(run / "checkpoints")  # the initial state only: the bad one was not saved
     good = ck[1].read_bytes()
     state, _ = read_checkpoint(ck[1])
     assert state.step == 0 and all(np.isfinite(a).all() for a in state.arrays().values())
     r = dynfrac("run", "--resume", run)  # unchanged configuration: the same stop, nothing overwritten
-    check_stop(r, run, 400, dt=0.15)
+    check_stop(r, run, 100, dt=dt)
     assert [c[0] for c in list_checkpoints(run / "checkpoints")] == [0] and ck[1].read_bytes() == good
     count("non-finite stops", 2)
 
