@@ -20,6 +20,7 @@ from dynfrac.simulation import TIMESERIES_COLUMNS
 
 STRIP_DOC = {"grid": {"height": 10.0, "width": 20.0}, "loading": {"w_over_gamma0": 2.0},
              "setup": {"noise": 1e-6, "seed": 3},
+             "time": {"dt": 8e-4, "phi_substeps": 1},  # pinned: the test counts rows of the paper's scheme
              "run": {"max_steps": 1500, "progress": False, "threads": 1},
              "output": {"timeseries_every": 100, "fields_every": 0.4, "figures": False}}
 

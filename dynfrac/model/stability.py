@@ -33,8 +33,15 @@ import numpy as np
 
 from .energies import ENERGIES
 
-#: safety fraction applied to every limit when a time step is checked or chosen
+#: safety fraction applied to every limit when a given time step is checked
 SAFETY = 0.9
+#: fraction of the mechanical limit that ``time.dt = "auto"`` takes (validation/time_step.md: at 0.9 × a
+#: 6ξ strip at 24 % grip strain blew up once a branch reached the grip row; 0.81 × ran)
+AUTO_FRACTION = 0.8
+#: largest φ sub-step ``time.phi_substeps = "auto"`` takes, ξ/c_s: forward Euler's error in φ, not its
+#: stability, sets it (validation/time_step.md: at β = 2.8 the tip drifted 1.1ξ over 60ξ of travel with
+#: φ steps of 0.016, 0.38ξ with 0.004; β = 0.28 and 2.8 both pass at 0.0023)
+PHI_STEP_MAX = 2.5e-3
 
 
 def tangent_modulus(energy: str, F: tuple[float, float, float, float], j_min: float = 0.2,
@@ -122,17 +129,17 @@ def elastic_limit(energy: str, spacing: float, strains=(0.0,), j_min: float = 0.
 def light_mass_limit(energy: str, spacing: float, f_min: float, strains=(0.0,), j_min: float = 0.2,
                      c_b: float = math.sqrt(3.0)) -> float:
     """C_B Δ √(f_min/λ_max(K)), K = ¾ (A(e_x) + A(e_y)) the own stiffness of a broken node beside intact
-    material, minimised over the strains; 0 for a massless node."""
+    material, minimised over the states of ``elastic_states(strains)``; 0 for a massless node."""
     if f_min <= 0.0:
         return 0.0
     best = math.inf
-    for s in strains:
-        ax, ay = acoustic_matrices(tangent_modulus(energy, (1.0, 0.0, 0.0, 1.0 + s), j_min))
+    for F in elastic_states(strains):
+        ax, ay = acoustic_matrices(tangent_modulus(energy, F, j_min))
         lam = _lam_max(0.75 * (ax + ay))
         best = min(best, c_b * spacing * math.sqrt(f_min / lam))
     return best
 
 
-def substeps_for(dt: float, diffusion: float, safety: float = SAFETY) -> int:
-    """Fewest φ sub-steps k with dt/k ≤ safety × the diffusion limit."""
-    return max(1, math.ceil(dt / (safety * diffusion) * (1.0 - 1e-12)))
+def substeps_for(dt: float, diffusion: float, safety: float = SAFETY, step_max: float = PHI_STEP_MAX) -> int:
+    """Fewest φ sub-steps k with dt/k ≤ safety × the diffusion limit and ≤ ``step_max``."""
+    return max(1, math.ceil(dt / min(safety * diffusion, step_max) * (1.0 - 1e-12)))

@@ -145,3 +145,28 @@ def test_phase_field_never_overshoots_below_zero(backend):
     for k in FIELDS:
         a, b = getattr(st, k), getattr(ref, k)
         assert np.max(np.abs(a - b)) <= TOL64 * max(1.0, np.max(np.abs(b))), k
+
+
+@pytest.mark.parametrize("band", [False, True], ids=["damaged-everywhere", "band"])
+@pytest.mark.parametrize("energy,degradation", [("neo-hookean", "kkl"), ("linear", "modified")])
+def test_cpu_matches_reference_with_phi_substeps(energy, degradation, band):
+    """3 φ sub-steps per step at Δt = 5e-3 (1.8 × the single-step diffusion limit): the same rows are
+    sub-stepped (all interior rows, or the band around damaged rows 5–11 of 19 with intact rows
+    outside), and fields and booked dissipation agree to round-off."""
+    params = ModelParameters(energy=energy, degradation=degradation, g_delta=1e-3)
+    s0 = _random_state(7)
+    if band:
+        s0.phi[:5] = 1.0
+        s0.phi[12:] = 1.0
+    bcs = Boundaries("mirror", "fixed")
+    st_ref = make_stepper("reference", params, GRID, 5e-3, bcs, _damping(7), phi_substeps=3)
+    st_cpu = make_stepper("cpu", params, GRID, 5e-3, bcs, _damping(7), phi_substeps=3)
+    ref, cpu = st_ref.step(s0.copy(), 40), st_cpu.step(s0.copy(), 40)
+    d = _rel_diffs(ref, cpu)
+    assert max(d.values()) <= TOL64, d
+    assert abs(ref.dissipated - cpu.dissipated) <= TOL64 * abs(ref.dissipated)
+    assert (ref.phi < s0.phi - 1e-3).any()
+    if band:  # at the start only rows 4–12 are sub-stepped; the others take one long step
+        from dynfrac.kernels.reference import phi_band
+
+        assert phi_band(s0.phi) == (4, 13)

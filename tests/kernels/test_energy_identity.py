@@ -68,9 +68,9 @@ def _energy(s, params):
     return d["T"] + d["U"]
 
 
-def _drift(params, s0, dt, t_end, sample, include_dissipation, check=None):
+def _drift(params, s0, dt, t_end, sample, include_dissipation, check=None, phi_substeps=1):
     s = s0.copy()
-    st = make_stepper("cpu", params, GRID, dt, FIXED, check_stability=False)
+    st = make_stepper("cpu", params, GRID, dt, FIXED, check_stability=False, phi_substeps=phi_substeps)
     E0 = _energy(s, params) + s.dissipated
     k = int(round(sample / dt))
     worst = 0.0
@@ -150,6 +150,24 @@ def test_energy_with_dissipation_conserved_to_first_order(energy, degradation):
     # and without the dissipation term the balance fails by much more than the drift
     E_end = _energy(final, params)
     assert abs(E_end - _energy(s0, params)) > 20 * drifts[-1]
+
+
+@pytest.mark.parametrize("energy,degradation", [("neo-hookean", "kkl"), ("linear", "modified")])
+def test_energy_with_phi_substeps_conserved_to_first_order(energy, degradation):
+    """4 φ sub-steps per step at Δt = 3.2e-3 … 8e-4 (the first beyond the single-step diffusion limit
+    βΔ²/4 = 2.8e-3): T + U + dissipated (booked as h² Σ G Δφ over the sub-steps) still drifts at first
+    order (measured ratios 2.11, 2.00 and 2.03, 2.01), and by the same amount as one step of Δt/4 would
+    (ratio to the single-step drift at equal Δt/k: 1.0–1.6)."""
+    params = ModelParameters(energy=energy, degradation=degradation)
+    s0 = _damaged_strained_block(params)
+    res = [_drift(params, s0, dt, t_end=0.5, sample=0.05, include_dissipation=True, phi_substeps=4)
+           for dt in (3.2e-3, 1.6e-3, 8e-4)]
+    drifts = [r[0] for r in res]
+    for coarse, fine in zip(drifts, drifts[1:]):
+        assert 1.7 <= coarse / fine <= 2.4, drifts
+    final = res[-1][1]
+    assert final.dissipated > 0.01 * _energy(s0, params)
+    assert abs(_energy(final, params) - _energy(s0, params)) > 20 * drifts[-1]
 
 
 # -- (c) irreversibility -----------------------------------------------------------------------

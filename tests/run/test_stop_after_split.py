@@ -10,7 +10,8 @@ HEIGHT, WIDTH = 20.0, 40.0
 
 
 def _sim(limit):
-    cfg = config_from_dict({"grid": {"height": HEIGHT, "width": WIDTH}, "run": {"stop_after_split": limit,
+    cfg = config_from_dict({"grid": {"height": HEIGHT, "width": WIDTH}, "time": {"dt": 8e-4, "phi_substeps": 1},
+                            "run": {"stop_after_split": limit,
                             "progress": False}, "output": {"timeseries_every": 100, "figures": False}})
     sim = Simulation(cfg, log=lambda m: None)
     state, _ = sim._initial()

@@ -170,6 +170,7 @@ RUN_DOC = {"model": {"energy": "linear", "degradation": "kkl", "e_c": 0.1, "beta
            "loading": {"w_over_gamma0": 1.5},
            "setup": {"kind": "centered", "crack_length": 6.0, "noise": 1e-6, "seed": 1},
            "damping": {"left_width": 4.0, "right_width": 4.0},
+           "time": {"dt": 8e-4, "phi_substeps": 1},  # pinned: the test counts steps of the paper's scheme
            "run": {"max_steps": 10000, "progress": False, "threads": 1},
            "output": {"timeseries_every": 100, "checkpoint_every": 10000, "fields_every": 0.0, "figures": False}}
 
