@@ -105,9 +105,14 @@ def compare(base: Path, new: Path) -> dict:
         "wall_s": [a["summary"].get("wall_seconds_total"), b["summary"].get("wall_seconds_total")],
         "state": [sa["state"], sb["state"]],
     }
+    tr = a["t"][m] > 5.0  # after the start-up transient of the φ profile (the seed crack's tip relaxes)
+    out["dx_tip_after_5"] = float(np.max(np.abs(xb - a["x"][m])[tr]))
     if sa["split_x"] is not None and sb["split_x"] is not None:
         out["fork_x"] = [sa["split_x"], sb["split_x"]]
         out["dfork"] = abs(sa["split_x"] - sb["split_x"])
+        pre = a["x"][m] < sa["split_x"] - 2.0  # y_tip of "the" tip is a branch choice after the fork
+        out["dy_tip"] = float(np.max(np.abs(yb - a["y"][m])[pre]))
+        out["dy_tip_note"] = "before the fork (x_tip < fork − 2ξ)"
     if sa["half_angle"] is not None and sb["half_angle"] is not None:
         out["half_angle"] = [sa["half_angle"], sb["half_angle"]]
         out["dangle"] = abs(sa["half_angle"] - sb["half_angle"])

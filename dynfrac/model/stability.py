@@ -35,9 +35,18 @@ from .energies import ENERGIES
 
 #: safety fraction applied to every limit when a given time step is checked
 SAFETY = 0.9
-#: fraction of the mechanical limit that ``time.dt = "auto"`` takes (validation/time_step.md: at 0.9 × a
-#: 6ξ strip at 24 % grip strain blew up once a branch reached the grip row; 0.81 × ran)
-AUTO_FRACTION = 0.8
+#: fraction of the mechanical limit that ``time.dt = "auto"`` takes, per strain energy (others: the
+#: smallest). Measured (validation/time_step.md): linear — a 6ξ strip at 24 % grip strain blew up at 0.9×
+#: once a branch reached the grip row, ran at 0.81×; the ℓ = 0 H = 60ξ tip-split ran at 0.8×. Neo-Hookean
+#: — the KKL H = 60ξ, 𝒲/Γ0 = 3 strip blew up in its branches after the tip-split at 0.8×, 0.59× (with
+#: 12 φ sub-steps too, so not the φ update) and ran at 0.44×: the broken material of a branch is
+#: compressed into the stiff J < J_min branch, which no load-time bound sees.
+AUTO_FRACTIONS = {"linear": 0.8, "neo-hookean": 0.4}
+
+
+def auto_fraction(energy: str) -> float:
+    """The fraction of the mechanical limit ``time.dt = "auto"`` takes for ``energy``."""
+    return AUTO_FRACTIONS.get(energy, min(AUTO_FRACTIONS.values()))
 #: largest φ sub-step ``time.phi_substeps = "auto"`` takes, ξ/c_s: forward Euler's error in φ, not its
 #: stability, sets it (validation/time_step.md: at β = 2.8 the tip drifted 1.1ξ over 60ξ of travel with
 #: φ steps of 0.016, 0.38ξ with 0.004; β = 0.28 and 2.8 both pass at 0.0023)

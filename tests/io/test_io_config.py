@@ -37,10 +37,12 @@ def test_defaults_are_the_documented_small_strip():
     assert c.model.energy == "neo-hookean" and c.model.degradation == "kkl" and c.model.kinetic == "g_delta"
     assert c.model.e_c == 0.1 and c.model.gamma0 is None and c.model.g_delta == 1e-2
     assert c.loading.w_over_gamma0 == 2.0 and c.loading.delta_y is None
-    # time.dt = "auto": 0.9 × the light-mass limit of g_δ = 1e-2, 7 φ sub-steps under the diffusion limit
-    lim = c.model_params().stability_limits(0.2)
-    assert c.time.dt == pytest.approx(0.9 * lim.light_mass, rel=1e-12) and lim.light_mass < lim.elastic
-    assert c.time.phi_substeps == 7 and c.time.dt / 7 <= 0.9 * lim.diffusion
+    # time.dt = "auto": 0.4 × the (strained) light-mass limit of g_δ = 1e-2 for the neo-Hookean energy,
+    # 3 φ sub-steps of ≤ 2.5e-3 (validation/time_step.md); 8.4 × the paper's 8e-4
+    rep = c.time_step_report()
+    assert rep["rule"] == "auto" and rep["binding"] == "light_mass" and rep["light_mass"] < rep["elastic"]
+    assert c.time.dt == pytest.approx(0.4 * rep["light_mass"], rel=1e-12)
+    assert c.time.dt == pytest.approx(6.756e-3, rel=1e-3) and c.time.phi_substeps == 3 and c.time.dt / 3 <= 2.5e-3
     assert c.setup.kind == "strip" and c.setup.crack_length == 40.0 and c.setup.treadmill is True
     assert c.run.backend == "cpu" and c.run.dtype == "float64" and c.run.max_steps is None
     assert c.output.fields_every == 200.0 and c.output.keep_checkpoints == 2
