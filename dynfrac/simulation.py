@@ -226,7 +226,8 @@ class Simulation:
         self.setup = build_setup(config)
         self.grid = self.setup.grid
         self.dt = config.time.dt
-        self._binding = config.time_step_report()["binding"].replace("_", "-") + " limit"
+        rep = config.time_step_report()
+        self._binding = (f"{rep['fraction_of_mechanical']:.2g}× {rep['chosen_by'].replace('_', '-')} limit")
         self.dtype = np.dtype(config.run.dtype)
         self.every = config.output.timeseries_every
         self.resume, self.force = resume, force

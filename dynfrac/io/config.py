@@ -593,9 +593,17 @@ class Config(BaseModel):
         lim = self.model_params().stability_limits(self.grid.spacing, self.far_field_strain(), self.time.phi_substeps)
         src = getattr(self, "_source", None) or {}
         given = (src.get("time") or {}).get("dt", "auto") if isinstance(src, Mapping) else "auto"
-        return {"dt": self.time.dt, "phi_substeps": self.time.phi_substeps,
-                "rule": "auto" if given == "auto" else "given", **lim.as_dict(),
-                "fraction_of_limit": self.time.dt / lim.dt_max}
+        from dynfrac.model.stability import auto_fraction
+
+        out = {"dt": self.time.dt, "phi_substeps": self.time.phi_substeps,
+               "rule": "auto" if given == "auto" else "given", **lim.as_dict(),
+               "fraction_of_limit": self.time.dt / lim.dt_max,
+               # the mechanical limit Δt is a fraction of ("auto": auto_fraction of it), and that fraction
+               "chosen_by": "elastic" if lim.elastic <= lim.light_mass else "light_mass",
+               "fraction_of_mechanical": self.time.dt / lim.mechanical}
+        if out["rule"] == "auto":
+            out["auto_fraction"] = auto_fraction(self.model.energy)
+        return out
 
     # --- derived ------------------------------------------------------------
     def model_params(self):

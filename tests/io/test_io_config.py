@@ -40,7 +40,8 @@ def test_defaults_are_the_documented_small_strip():
     # time.dt = "auto": 0.4 × the (strained) light-mass limit of g_δ = 1e-2 for the neo-Hookean energy,
     # 3 φ sub-steps of ≤ 2.5e-3 (validation/time_step.md); 8.4 × the paper's 8e-4
     rep = c.time_step_report()
-    assert rep["rule"] == "auto" and rep["binding"] == "light_mass" and rep["light_mass"] < rep["elastic"]
+    assert rep["rule"] == "auto" and rep["chosen_by"] == "light_mass" and rep["light_mass"] < rep["elastic"]
+    assert rep["fraction_of_mechanical"] == pytest.approx(0.4) and rep["auto_fraction"] == 0.4
     assert c.time.dt == pytest.approx(0.4 * rep["light_mass"], rel=1e-12)
     assert c.time.dt == pytest.approx(6.756e-3, rel=1e-3) and c.time.phi_substeps == 3 and c.time.dt / 3 <= 2.5e-3
     assert c.setup.kind == "strip" and c.setup.crack_length == 40.0 and c.setup.treadmill is True
