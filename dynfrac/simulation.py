@@ -242,6 +242,7 @@ class Simulation:
             numba.set_num_threads(min(config.run.threads, numba.config.NUMBA_NUM_THREADS))
         self.state = None
         self.relax_report = None
+        self.startup = None  # relaxation wall time and peak memory, when this session relaxed
         self.status = "running"
         self._faults = _Faults(None, None, self.log)
 
@@ -273,6 +274,10 @@ class Simulation:
         t0 = _time.perf_counter()
         state, rep = self.setup.initial_state(self.dtype, log=self.log)
         self.relax_report = rep.as_dict()
+        # start-up cost (kept out of the relaxation report, which resume compares bit for bit)
+        self.startup = {"relax_wall_s": getattr(rep, "wall_s", None),
+                        "relax_peak_rss_bytes": getattr(rep, "peak_rss_bytes", None),
+                        "relax_solver": getattr(rep, "solver", None)}
         self.log(f"relaxation: {'converged' if rep.converged else 'NOT converged'} in {rep.iterations} Newton "
                  f"iterations to residual {rep.residual:.2e} ({_time.perf_counter() - t0:.1f} s)")
         x0 = float(state.extra.get("x0", 0.0))  # the setup chooses its frame: x of column 0
@@ -548,6 +553,7 @@ class Simulation:
             "model": self.params.as_dict(),
             "relaxation": self.relax_report,
             "time_step": self.cfg.time_step_report(),
+            "startup": self.startup,
             "backend": self.backend,
             "dtype": str(self.dtype),
             "config_hash": self.hash,

@@ -33,6 +33,10 @@ CASES = {
 }
 BASE = ["time.dt=8e-4", "time.phi_substeps=1"]
 WINDOW = 4.0  # ξ/c_s, the speed window of the criteria
+TITLES = {"default": "default strip: KKL neo-Hookean\nH = 40ξ, $\\mathcal{W}/\\Gamma_0$ = 2, β = 0.28",
+          "kkl_H60_W3": "KKL neo-Hookean, H = 60ξ\n$\\mathcal{W}/\\Gamma_0$ = 3 (tip-splits)",
+          "ell0_H60_W2": "ℓ = 0 modified, g_δ = 10⁻³\nH = 60ξ, $\\mathcal{W}/\\Gamma_0$ = 2 (tip-splits)",
+          "beta2.8": "default strip at β = 2.8\n(v ≈ 0.4–0.8 c_s)"}
 CRITERIA = {"dx_tip": 0.25, "dv": 0.01, "dfork": 2.0, "dangle": 1.0}
 
 
@@ -84,20 +88,25 @@ def split_of(run: Path) -> dict | None:
 
 
 def compare(base: Path, new: Path) -> dict:
+    """Differences new − baseline at the new run's rows (the baseline, sampled 8.4–18× more finely in time,
+    interpolated onto them: interpolating the coarse run instead would measure its sampling, not its error)."""
     a, b = load(base), load(new)
     t_end = min(a["t"][-1], b["t"][-1])
-    m = (a["t"] <= t_end) & (a["t"] >= b["t"][0])
-    xb = np.interp(a["t"][m], b["t"], b["x"])
-    yb = np.interp(a["t"][m], b["t"], b["y"])
+    m = (b["t"] <= t_end) & (b["t"] >= a["t"][0])
+    tb = b["t"][m]
+    xa = np.interp(tb, a["t"], a["x"])
+    ya = np.interp(tb, a["t"], a["y"])
+    dx, dy = b["x"][m] - xa, b["y"][m] - ya
     va, vb = speed(a["t"], a["x"]), speed(b["t"], b["x"])
-    vb_on_a = np.interp(a["t"], b["t"], vb)
-    mv = m & (a["t"] > 5.0) & np.isfinite(va) & np.isfinite(vb_on_a) & (a["t"] < t_end - 0.5 * WINDOW)
+    va_on_b = np.interp(b["t"], a["t"], va)
+    mv = m & (b["t"] > 5.0) & np.isfinite(vb) & np.isfinite(va_on_b) & (b["t"] < t_end - 0.5 * WINDOW)
     sa, sb = split_of(base), split_of(new)
     out = {
-        "t_common": float(t_end), "travel": float(a["x"][m][-1] - a["x"][m][0]),
-        "dx_tip": float(np.max(np.abs(xb - a["x"][m]))), "dy_tip": float(np.max(np.abs(yb - a["y"][m]))),
-        "dv": float(np.max(np.abs(vb_on_a[mv] - va[mv]))) if mv.any() else None,
-        "v_end": [float(va[mv][-1]), float(vb_on_a[mv][-1])] if mv.any() else None,
+        "t_common": float(t_end), "travel": float(b["x"][m][-1] - b["x"][m][0]),
+        "dx_tip": float(np.max(np.abs(dx))), "dy_tip": float(np.max(np.abs(dy))),
+        "dx_tip_after_5": float(np.max(np.abs(dx[tb > 5.0]))),
+        "dv": float(np.max(np.abs(vb[mv] - va_on_b[mv]))) if mv.any() else None,
+        "v_end": [float(va_on_b[mv][-1]), float(vb[mv][-1])] if mv.any() else None,
         "steps": [a["summary"]["step"], b["summary"]["step"]],
         "dt": [a["summary"]["time_step"]["dt"] if "time_step" in a["summary"] else 8e-4,
                b["summary"]["time_step"]["dt"]],
@@ -105,13 +114,11 @@ def compare(base: Path, new: Path) -> dict:
         "wall_s": [a["summary"].get("wall_seconds_total"), b["summary"].get("wall_seconds_total")],
         "state": [sa["state"], sb["state"]],
     }
-    tr = a["t"][m] > 5.0  # after the start-up transient of the φ profile (the seed crack's tip relaxes)
-    out["dx_tip_after_5"] = float(np.max(np.abs(xb - a["x"][m])[tr]))
     if sa["split_x"] is not None and sb["split_x"] is not None:
         out["fork_x"] = [sa["split_x"], sb["split_x"]]
         out["dfork"] = abs(sa["split_x"] - sb["split_x"])
-        pre = a["x"][m] < sa["split_x"] - 2.0  # y_tip of "the" tip is a branch choice after the fork
-        out["dy_tip"] = float(np.max(np.abs(yb - a["y"][m])[pre]))
+        pre = xa < sa["split_x"] - 2.0  # y_tip of "the" tip is a branch choice after the fork
+        out["dy_tip"] = float(np.max(np.abs(dy[pre])))
         out["dy_tip_note"] = "before the fork (x_tip < fork − 2ξ)"
     if sa["half_angle"] is not None and sb["half_angle"] is not None:
         out["half_angle"] = [sa["half_angle"], sb["half_angle"]]
@@ -132,21 +139,29 @@ def figure(results: dict, path: Path) -> None:
     for k, (name, r) in enumerate(results.items()):
         a, b, va, vb = r["_series"]
         ax = axes[0, k]
+        if "fork_x" in r:
+            ax.axvline(np.interp(r["fork_x"][0], a["x"], a["t"]), color="0.5", ls=":", lw=1.0)
         ax.plot(a["t"], va, "k-", lw=1.4, label=f"Δt = 8·10⁻⁴ ({r['steps'][0]:,} steps)")
         ax.plot(b["t"], vb, "C3--", lw=1.2, label=f"Δt = {r['dt'][1]:.3g}, {r['phi_substeps'][1]} φ sub-steps "
                 f"({r['steps'][1]:,})")
-        ax.set_title(name, fontsize=10)
+        ax.set_title(TITLES.get(name, name), fontsize=9)
         ax.set_xlabel("t  (ξ/c_s)")
         ax.set_ylabel("v / c_s  (4 ξ/c_s window)")
         ax.legend(fontsize=7, loc="lower right")
         ax = axes[1, k]
         t_end = r["t_common"]
-        m = a["t"] <= t_end
-        ax.plot(a["t"][m], np.interp(a["t"][m], b["t"], b["x"]) - a["x"][m], "C0-", lw=1.0, label="Δx_tip")
-        ax.plot(a["t"][m], np.interp(a["t"][m], b["t"], b["y"]) - a["y"][m], "C2-", lw=1.0, label="Δy_tip")
+        m = b["t"] <= t_end
+        tb = b["t"][m]
+        ax.plot(tb, b["x"][m] - np.interp(tb, a["t"], a["x"]), "C0-", lw=1.0, label="Δx_tip")
+        dyp = b["y"][m] - np.interp(tb, a["t"], a["y"])
+        if "fork_x" in r:  # after the fork "the" tip is a choice of branch: drawn up to 2ξ before it
+            dyp = np.where(np.interp(tb, a["t"], a["x"]) < r["fork_x"][0] - 2.0, dyp, np.nan)
+        ax.plot(tb, dyp, "C2-", lw=1.0, label="Δy_tip")
         ax.axhspan(-CRITERIA["dx_tip"], CRITERIA["dx_tip"], color="0.85", zorder=0, label="±0.25 ξ")
         ax.set_xlabel("t  (ξ/c_s)")
         ax.set_ylabel("new − baseline  (ξ)")
+        if "fork_x" in r:
+            ax.axvline(np.interp(r["fork_x"][0], a["x"], a["t"]), color="0.5", ls=":", lw=1.0, label="fork")
         ax.legend(fontsize=7, loc="lower left")
     fig.suptitle("Time-step accuracy: new default against the paper's Δt = 8·10⁻⁴", fontsize=11)
     fig.tight_layout()

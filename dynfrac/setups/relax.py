@@ -16,20 +16,28 @@ Two linear solvers (``solver=``):
   ~10⁵ nodes, but 12 GB and 11 min at 10⁶ nodes.
 * ``"krylov"`` — inexact Newton–Krylov: restarted GMRES (the Jacobian is
   symmetric — the Hessian of the discrete energy — except in the rows next
-  to mirror columns, where the one-sided ∂_x u = 0 rule is not a gradient),
-  right-preconditioned by a PyAMG smoothed-aggregation V-cycle built on the
-  2×2-block (BSR) Jacobian with the three rigid-body modes as near-null
-  space, and linear tolerances from the Eisenstat–Walker forcing rule, so
-  that the early solves are loose. Memory and time grow ~linearly in n.
+  to mirror columns, where the one-sided ∂_x u = 0 rule is not a gradient,
+  so CG/MINRES do not apply), right-preconditioned by a smoothed-aggregation
+  AMG V-cycle (pyamg's parts) built on the 2×2-block (BSR) Jacobian with six
+  near-null modes: the three rigid-body modes and the three hourglass modes
+  of the scheme's averaged element gradient (see ``near_null_space``); the
+  linear tolerance of each step, on ‖·‖∞ like the stopping test, follows the
+  Eisenstat–Walker forcing rule, so that the early solves are loose. The
+  hierarchy is built once and only its finest level follows the Jacobian.
+  Memory and time grow ~linearly in n (10⁶ nodes: ~1 min, < 2 GB).
 
-``"auto"`` (the default) picks the direct solver below
-``DIRECT_MAX_UNKNOWNS`` unknowns and the Krylov one above.
+``"auto"`` (the default) picks the direct solver up to ``DIRECT_MAX_UNKNOWNS``
+unknowns (``DIRECT_MAX_UNKNOWNS_LINEAR`` for the linear energy, solved by a
+single factorisation) and the Krylov one above: the measured crossovers.
 
 The Jacobian is assembled straight into a block-sparse (BSR, 2×2 blocks,
 dofs interleaved 2·node + component) matrix whose pattern — the 3×3 node
 stencil, less the blocks that vanish because every element the two nodes
-share has g = 0 — is built once per relaxation; each probe writes into the
-preallocated block array through strided slices (≈ 0.4 kB per node in all).
+share has g = 0 — is built once per relaxation; each probe's central
+difference is scattered into the preallocated block array by a compiled
+loop (≈ 0.4 kB per node in all, reused from one Newton step to the next).
+On large grids r(u) itself is one compiled pass, bit for bit the NumPy
+reference.
 Both solvers add the same tiny diagonal shift (10⁻⁹·max|J_ii| on the
 near-zero diagonal of fully broken nodes, whose rows and columns vanish;
 10⁻¹²·max|J_ii| elsewhere).
@@ -37,11 +45,11 @@ near-zero diagonal of fully broken nodes, whose rows and columns vanish;
 from __future__ import annotations
 
 import math
-import resource
 import sys
 import time
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -51,17 +59,73 @@ from ..kernels.pointwise import stress_on
 from ..kernels.reference import corner_mean, divergence, element_F
 from ..model import DEGRADATIONS, ENERGIES, ModelParameters
 
-#: "auto" uses SuperLU below this many unknowns (2 per interior node), the AMG-preconditioned Krylov solver above.
-DIRECT_MAX_UNKNOWNS = 200_000
+#: "auto" uses SuperLU up to this many unknowns (2 per interior node), the AMG-preconditioned Krylov solver
+#: above: the measured crossover for the neo-Hookean energy (10 Newton steps, 4 factorisations), …
+DIRECT_MAX_UNKNOWNS = 50_000
+#: … and for energies whose Jacobian does not depend on u (one Newton step, one factorisation).
+DIRECT_MAX_UNKNOWNS_LINEAR = 300_000
+LINEAR_ENERGIES = ("linear",)
 SOLVERS = ("auto", "direct", "krylov")
+#: above this many unknowns r(u) is evaluated by one compiled pass (identical bits, compiled once per process)
+FUSED_MIN_UNKNOWNS = 100_000
 
 # the 3×3 node stencil, block k = 3(dj + 1) + (di + 1); k = 4 is the diagonal
 OFFSETS = tuple((dj, di) for dj in (-1, 0, 1) for di in (-1, 0, 1))
 DIAG = 4
 
 
+@numba.njit(cache=True)
+def _scatter_probe(data, pos, rpx, rpy, rmx, rmy, two_h, comp, cj, ci):  # pragma: no cover - compiled
+    """Write one colour probe's central difference (r₊ − r₋)/2h into the Jacobian blocks.
+
+    Every row node m has exactly one stencil neighbour of the probed colour (cj, ci), at the
+    offset (dj, di) with m + (dj, di) ≡ (cj, ci) mod 3; its block gets column ``comp``.
+    """
+    nyi, nxi = rpx.shape
+    for y in range(nyi):
+        dj = (cj - y + 1) % 3 - 1
+        for x in range(nxi):
+            di = (ci - x + 1) % 3 - 1
+            p = pos[y, x, 3 * (dj + 1) + (di + 1)]
+            if p >= 0:
+                data[p, 0, comp] = (rpx[y, x] - rmx[y, x]) / two_h
+                data[p, 1, comp] = (rpy[y, x] - rmy[y, x]) / two_h
+
+
+@numba.njit(cache=False)  # takes the stress dispatcher as an argument: compiled once per process
+def _fused_force(stress, ux, uy, g_e, h, j_min, P, fx, fy):  # pragma: no cover - compiled
+    """∇·(g_e P(F(u))) at interior nodes in one pass, operation for operation as
+    ``element_F`` → ``stress_on`` → ``g_e·P`` → ``divergence`` (so bit for bit the same)."""
+    ny, nx = ux.shape
+    inv = 0.5 / h
+    for j in range(ny - 1):
+        for i in range(nx - 1):
+            dxx = (ux[j, i + 1] - ux[j, i]) + (ux[j + 1, i + 1] - ux[j + 1, i])
+            dxy = (ux[j + 1, i] - ux[j, i]) + (ux[j + 1, i + 1] - ux[j, i + 1])
+            dyx = (uy[j, i + 1] - uy[j, i]) + (uy[j + 1, i + 1] - uy[j + 1, i])
+            dyy = (uy[j + 1, i] - uy[j, i]) + (uy[j + 1, i + 1] - uy[j, i + 1])
+            a, b, c, d = stress(1.0 + dxx * inv, dxy * inv, dyx * inv, 1.0 + dyy * inv, j_min)
+            g = g_e[j, i]
+            P[0, j, i] = g * a
+            P[1, j, i] = g * b
+            P[2, j, i] = g * c
+            P[3, j, i] = g * d
+    for j in range(ny - 2):
+        for i in range(nx - 2):
+            dx = P[0, j + 1, i + 1] - P[0, j + 1, i] + P[0, j, i + 1] - P[0, j, i]
+            dy = P[1, j + 1, i + 1] - P[1, j, i + 1] + P[1, j + 1, i] - P[1, j, i]
+            fx[j, i] = (dx + dy) * inv
+            dx = P[2, j + 1, i + 1] - P[2, j + 1, i] + P[2, j, i + 1] - P[2, j, i]
+            dy = P[3, j + 1, i + 1] - P[3, j, i + 1] + P[3, j + 1, i] - P[3, j, i]
+            fy[j, i] = (dx + dy) * inv
+
+
 def _peak_rss_bytes() -> int:
-    """High-water mark of this process's resident set (bytes)."""
+    """High-water mark of this process's resident set (bytes; 0 where unknown)."""
+    try:
+        import resource
+    except ImportError:  # pragma: no cover - not POSIX
+        return 0
     r = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return int(r if sys.platform == "darwin" else r * 1024)
 
@@ -99,13 +163,18 @@ class RelaxationReport:
 class ForceBalance:
     """r(u) = ∇·P(u, φ) at interior nodes for fixed φ, and its sparse Jacobian."""
 
-    def __init__(self, params: ModelParameters, grid: Grid, phi: np.ndarray, boundaries: Boundaries):
+    def __init__(self, params: ModelParameters, grid: Grid, phi: np.ndarray, boundaries: Boundaries,
+                 fused: bool = False):
+        """``fused``: evaluate r with one compiled pass (same bits as the NumPy reference, ~4× faster
+        on large grids, but compiled once per process — worth it only where r is evaluated often)."""
         self.params, self.grid, self.bcs = params, grid, boundaries
         g = DEGRADATIONS[params.degradation].fn.py_func(np.asarray(phi, dtype=np.float64))[0]
         self.g_e = corner_mean(g)
         self.energy = ENERGIES[params.energy]
         self.ni = (grid.ny - 2, grid.nx - 2)
         self._pattern = None
+        self.fused = bool(fused)
+        self._P = None
 
     @property
     def unknowns(self) -> int:
@@ -121,14 +190,21 @@ class ForceBalance:
                 a[1:-1, -1] = a[1:-1, -2]
 
     def residual(self, ux: np.ndarray, uy: np.ndarray):
+        if self.fused:
+            if self._P is None:
+                self._P = np.empty((4,) + self.g_e.shape)
+            fx, fy = np.empty(self.ni), np.empty(self.ni)
+            _fused_force(self.energy.stress, ux, uy, self.g_e, float(self.grid.spacing),
+                         float(self.params.j_min), self._P, fx, fy)
+            return fx, fy
         F = element_F(ux, uy, self.grid.spacing)
         P = stress_on(self.energy, F, self.params.j_min)
         return divergence(*(self.g_e * p for p in P), self.grid.spacing)
 
     # -- the block pattern ---------------------------------------------------
     def pattern(self):
-        """(indptr, indices, pos): BSR pattern of the Jacobian; ``pos[k]`` (nyi, nxi) int32 is the
-        block index of offset k of every row node, −1 where the block is absent."""
+        """(indptr, indices, pos): BSR pattern of the Jacobian; ``pos`` (nyi, nxi, 9) int32 holds the
+        block index of every row node's 9 stencil offsets, −1 where the block is absent."""
         if self._pattern is not None:
             return self._pattern
         nyi, nxi = self.ni
@@ -161,13 +237,12 @@ class ForceBalance:
         pos_all = pos_all.reshape(nyi, nxi, 9)
         indices = np.empty(nnzb, dtype=itype)
         node = np.arange(nyi * nxi, dtype=itype).reshape(nyi, nxi)
-        pos = []
         for k, (dj, di) in enumerate(OFFSETS):
-            p = np.ascontiguousarray(pos_all[..., k])
+            p = pos_all[..., k]
             sel = p >= 0
             indices[p[sel]] = (node + (dj * nxi + di))[sel]
-            pos.append(p)
-        del pos_all, keep, flat
+        pos = pos_all
+        del keep, flat, node, sel
         self._pattern = (indptr, indices, pos)
         return self._pattern
 
@@ -190,33 +265,16 @@ class ForceBalance:
                 for ci in range(3):
                     sl = (slice(1 + cj, nyi + 1, 3), slice(1 + ci, nxi + 1, 3))
                     orig = tgt[sl].copy()
-                    out_ = []
-                    for sgn in (1.0, -1.0):
-                        tgt[sl] = orig + sgn * h
-                        self.complete(ux, uy)
-                        out_.append(self.residual(ux, uy))
+                    tgt[sl] = orig + h
+                    self.complete(ux, uy)
+                    rp = self.residual(ux, uy)
+                    tgt[sl] = orig - h
+                    self.complete(ux, uy)
+                    rm = self.residual(ux, uy)
                     tgt[sl] = orig
                     self.complete(ux, uy)
-                    drx = (out_[0][0] - out_[1][0]) / (2 * h)
-                    dry = (out_[0][1] - out_[1][1]) / (2 * h)
-                    del out_
-                    for k, (dj, di) in enumerate(OFFSETS):
-                        # rows m whose neighbour m + (dj, di) is a node of this colour
-                        y0 = (cj - dj) % 3
-                        x0 = (ci - di) % 3
-                        if y0 < -dj:
-                            y0 += 3
-                        if x0 < -di:
-                            x0 += 3
-                        ys = slice(y0, nyi - max(0, dj), 3)
-                        xs = slice(x0, nxi - max(0, di), 3)
-                        p = pos[k][ys, xs]
-                        sel = p >= 0
-                        ps = p[sel]
-                        if ps.size == 0:
-                            continue
-                        data[ps, 0, comp] = drx[ys, xs][sel]
-                        data[ps, 1, comp] = dry[ys, xs][sel]
+                    _scatter_probe(data, pos, rp[0], rp[1], rm[0], rm[1], 2 * h, comp, cj, ci)
+                    del rp, rm, orig
         n = 2 * nyi * nxi
         return sp.bsr_matrix((data, indices, indptr), shape=(n, n), copy=False)
 
@@ -231,11 +289,11 @@ class ForceBalance:
     def diagonal_shift(self, J: sp.bsr_matrix) -> None:
         """Add the tiny diagonal shift in place (fully broken nodes have zero rows and columns)."""
         _, _, pos = self.pattern()
-        d = J.data[pos[DIAG].reshape(-1)]  # (n_nodes, 2, 2) copies of the diagonal blocks
+        d = J.data[pos[..., DIAG].reshape(-1)]  # (n_nodes, 2, 2) copies of the diagonal blocks
         diag = np.abs(np.stack([d[:, 0, 0], d[:, 1, 1]], axis=1))
         dmax = float(diag.max()) if diag.size else 0.0
         shift = np.where(diag < 1e-9 * dmax, dmax * 1e-9, 1e-12 * dmax)
-        p = pos[DIAG].reshape(-1)
+        p = pos[..., DIAG].reshape(-1)
         J.data[p, 0, 0] += shift[:, 0]
         J.data[p, 1, 1] += shift[:, 1]
 
@@ -292,82 +350,285 @@ class _Direct:
         if ratio > 0.25:
             self.lu = None  # slow or failed chord step: refresh the Jacobian
 
-    def fresh(self) -> bool:
-        return self.lu is None
+
+def _spectral_radius(A, dinv: np.ndarray, steps: int = 20) -> float:
+    """ρ(D⁻¹A) by Lanczos on the similar matrix sgn(D)|D|^-½ A |D|^-½ (symmetric where A is).
+
+    A deterministic start vector; ``steps`` three-term steps without reorthogonalisation (the
+    largest Ritz value converges first). Replaces pyamg's restarted Arnoldi, which dominated
+    the set-up time at 10⁶ nodes.
+    """
+    n = A.shape[0]
+    d = np.sqrt(np.abs(dinv))
+    sg = np.sign(dinv)
+    v = np.random.default_rng(0).random(n) + 0.5
+    v /= np.linalg.norm(v)
+    v_prev = np.zeros(n)
+    alphas, betas = [], []
+    beta = 0.0
+    for _ in range(min(steps, n)):
+        w = sg * d * (A @ (d * v))
+        alpha = float(w @ v)
+        w -= alpha * v
+        w -= beta * v_prev
+        alphas.append(alpha)
+        beta = float(np.linalg.norm(w))
+        if beta < 1e-12 * abs(alpha) or not np.isfinite(beta):
+            break
+        betas.append(beta)
+        v_prev, v = v, w / beta
+    k = len(alphas)
+    T = np.diag(alphas) + np.diag(betas[:k - 1], 1) + np.diag(betas[:k - 1], -1)
+    return float(np.abs(np.linalg.eigvalsh(T)).max())
+
+
+class _SAHierarchy:
+    """Smoothed-aggregation AMG for the BSR Jacobian, built from pyamg's parts.
+
+    As ``pyamg.smoothed_aggregation_solver`` (symmetric strength θ, standard aggregation,
+    tentative prolongator fitted to the near-null space, one Jacobi step on it, Galerkin
+    R = Pᵀ, forward/backward block Gauss–Seidel, pseudo-inverse on the coarsest level), but
+    lean: a cheap deterministic ρ(D⁻¹A) (see ``_spectral_radius``), no candidate improvement,
+    P kept as CSR with R its transposed view (no second copy), temporaries dropped level by
+    level, and a plain V-cycle without pyamg's residual bookkeeping.
+    """
+
+    def __init__(self, A, B, theta: float = 0.0, omega: float = 4.0 / 3.0, max_coarse: int = 600,
+                 max_levels: int = 12, rho_steps: int = 12):
+        from pyamg.aggregation import fit_candidates, standard_aggregation
+        from pyamg.multilevel import MultilevelSolver
+        from pyamg.strength import symmetric_strength_of_connection
+
+        levels = []
+        lvl = MultilevelSolver.Level()
+        lvl.A = A
+        levels.append(lvl)
+        while len(levels) < max_levels and A.shape[0] > max_coarse:
+            C = symmetric_strength_of_connection(A, theta=theta)
+            agg = standard_aggregation(C)[0]
+            del C
+            if agg.shape[1] * B.shape[1] >= A.shape[0]:  # no coarsening left
+                break
+            T, B = fit_candidates(agg, B)
+            del agg
+            diag = A.diagonal()
+            dinv = np.zeros_like(diag)
+            nz = diag != 0
+            dinv[nz] = 1.0 / diag[nz]
+            rho = _spectral_radius(A, dinv, rho_steps)
+            # P = T − (ω/ρ) D⁻¹ A T, all in BSR (rows scaled block by block, in place)
+            AT = A @ T
+            bs = AT.blocksize[0]
+            AT.data *= np.repeat(-(omega / rho) * dinv.reshape(-1, bs), np.diff(AT.indptr), axis=0)[:, :, None]
+            del dinv, diag
+            P = (AT + T).tobsr(blocksize=T.blocksize)
+            del AT, T
+            P.sort_indices()
+            A = self._galerkin(A, P)
+            # the V-cycle keeps P as CSR and uses its transposed (CSC) view as R: one copy, not two
+            levels[-1].P = P.tocsr()
+            del P
+            levels[-1].R = levels[-1].P.T
+            lvl = MultilevelSolver.Level()
+            lvl.A = A
+            levels.append(lvl)
+        self.ml = MultilevelSolver(levels, coarse_solver="pinv")
+        self._smoothers()
+
+    @staticmethod
+    def _galerkin(A, P):
+        """Pᵀ A P in BSR, by block-row chunks of Pᵀ (bounds the temporary (Pᵀ A) chunk)."""
+        if P.format != "bsr":
+            P = P.tobsr()
+        R = P.T.tobsr()
+        R.sort_indices()
+        nb = R.indptr.shape[0] - 1
+        rb, cb = R.blocksize
+        chunks = max(1, min(16, (R.nnz // 2_000_000) + 1))
+        edges = np.linspace(0, nb, chunks + 1).astype(np.int64)
+        datas, idxs, ptrs = [], [], [np.zeros(1, dtype=np.int64)]
+        for b0, b1 in zip(edges[:-1], edges[1:]):
+            s0, s1 = int(R.indptr[b0]), int(R.indptr[b1])
+            Rc = sp.bsr_matrix((R.data[s0:s1], R.indices[s0:s1], R.indptr[b0:b1 + 1] - s0),
+                               shape=((b1 - b0) * rb, R.shape[1]), copy=False)
+            Ac = ((Rc @ A) @ P).tobsr(blocksize=(rb, P.blocksize[1]))
+            Ac.sort_indices()
+            datas.append(Ac.data)
+            idxs.append(Ac.indices)
+            ptrs.append(Ac.indptr[1:].astype(np.int64) + ptrs[-1][-1])
+            del Rc, Ac
+        del R
+        return sp.bsr_matrix((np.concatenate(datas), np.concatenate(idxs), np.concatenate(ptrs)),
+                             shape=(nb * rb, P.shape[1]))
+
+    def _smoothers(self, levels=None):
+        """Forward block Gauss–Seidel before, backward after (a symmetric pair), one block-diagonal
+        inverse per level shared by both."""
+        from pyamg.relaxation.smoothing import setup_block_gauss_seidel
+        from pyamg.util.utils import get_block_diag
+
+        for lv in self.ml.levels[:-1] if levels is None else levels:
+            Dinv = get_block_diag(lv.A, blocksize=lv.A.blocksize[0], inv_flag=True)
+            lv.presmoother = setup_block_gauss_seidel(lv, sweep="forward", Dinv=Dinv)
+            lv.postsmoother = setup_block_gauss_seidel(lv, sweep="backward", Dinv=Dinv)
+
+    def refresh_smoother(self, A) -> None:
+        """New fine-level matrix: the finest operator and smoother replaced, coarse levels kept."""
+        self.ml.levels[0].A = A
+        self._smoothers(self.ml.levels[:1])
+
+    def operator_complexity(self) -> float:
+        return self.ml.operator_complexity()
+
+    def precondition(self, b: np.ndarray) -> np.ndarray:
+        """One V-cycle for A x = b from x = 0."""
+        return self._cycle(0, b)
+
+    def _cycle(self, k: int, b: np.ndarray) -> np.ndarray:
+        lv = self.ml.levels
+        if k == len(lv) - 1:
+            return np.asarray(self.ml.coarse_solver(lv[k].A, b)).reshape(b.shape)
+        L = lv[k]
+        x = np.zeros_like(b)
+        L.presmoother(L.A, x, b)
+        xc = self._cycle(k + 1, L.R @ (b - L.A @ x))
+        x += L.P @ xc
+        del xc
+        L.postsmoother(L.A, x, b)
+        return x
+
+
+def _gmres(A, b: np.ndarray, precond, rtol_inf: float, restart: int = 30, maxiter: int = 300):
+    """Right-preconditioned restarted GMRES for A x = b from x = 0, stopped on the ∞-norm of
+    the true linear residual: ‖b − A x‖∞ ≤ rtol_inf·‖b‖∞ (the norm of Newton's stopping test).
+
+    Returns (x, iterations, converged). CGS2 orthogonalisation on a preallocated basis.
+    """
+    n = b.shape[0]
+    x = np.zeros(n)
+    target = rtol_inf * float(np.abs(b).max())
+    r = b.copy()
+    its = 0
+    m = max(1, min(restart, maxiter))
+    V = np.empty((m + 1, n))
+    while True:
+        beta = float(np.linalg.norm(r))
+        if float(np.abs(r).max()) <= target or beta == 0.0:
+            return x, its, True
+        V[0] = r / beta
+        H = np.zeros((m + 1, m))
+        g = np.zeros(m + 1)
+        g[0] = beta
+        cs, sn = np.zeros(m), np.zeros(m)
+        k_done = 0
+        done = False
+        for k in range(m):
+            z = precond(V[k])
+            w = A @ z
+            del z
+            for _ in range(2):  # CGS2
+                hk = V[:k + 1] @ w
+                w -= V[:k + 1].T @ hk
+                H[:k + 1, k] += hk
+            hn = float(np.linalg.norm(w))
+            H[k + 1, k] = hn
+            if hn > 0:
+                V[k + 1] = w / hn
+            del w
+            for i in range(k):  # apply the previous rotations
+                t = cs[i] * H[i, k] + sn[i] * H[i + 1, k]
+                H[i + 1, k] = -sn[i] * H[i, k] + cs[i] * H[i + 1, k]
+                H[i, k] = t
+            den = math.hypot(H[k, k], H[k + 1, k])
+            cs[k], sn[k] = (1.0, 0.0) if den == 0 else (H[k, k] / den, H[k + 1, k] / den)
+            H[k, k] = den
+            H[k + 1, k] = 0.0
+            g[k + 1] = -sn[k] * g[k]
+            g[k] = cs[k] * g[k]
+            its += 1
+            k_done = k + 1
+            res2 = abs(g[k + 1])
+            if res2 <= target or hn == 0.0:
+                done = True
+                break
+            if res2 <= target * math.sqrt(n) or its >= maxiter:
+                # the true residual is g_{k+1}·V_{k+1} Q e_{k+1}: check its ∞-norm
+                q = np.zeros(k + 2)
+                q[k + 1] = 1.0
+                for i in range(k, -1, -1):
+                    a, c = q[i], q[i + 1]
+                    q[i] = cs[i] * a - sn[i] * c
+                    q[i + 1] = sn[i] * a + cs[i] * c
+                rk = V[:k + 2].T @ q
+                if abs(g[k + 1]) * float(np.abs(rk).max()) <= target:
+                    done = True
+                    break
+                del rk
+            if its >= maxiter:
+                break
+        y = np.linalg.solve(np.triu(H[:k_done, :k_done]), g[:k_done]) if k_done else np.zeros(0)
+        x += precond(V[:k_done].T @ y)
+        if done:
+            return x, its, True
+        if its >= maxiter:
+            r = b - A @ x
+            return x, its, float(np.abs(r).max()) <= target
+        r = b - A @ x
 
 
 class _Krylov:
     """GMRES on the exact Jacobian, right-preconditioned by a smoothed-aggregation AMG V-cycle.
 
-    The Jacobian is re-assembled (in place) every Newton step; the AMG hierarchy is rebuilt only
-    when the Krylov iterations grow (the Jacobian has drifted from the one it was built on).
+    The Jacobian is re-assembled (in place) every Newton step and replaces the finest level of
+    the hierarchy (operator and smoother); the coarse levels are kept from the Jacobian they
+    were built on, and rebuilt only when the Krylov iterations per decade grow.
     """
 
     name = "krylov"
-    restart = 30
-    max_krylov = 300  # per Newton step
+    theta = 0.05  # strength threshold: detaches the weakly held nodes at the crack faces
+    max_krylov = 400  # per Newton step
 
     def __init__(self, fb: ForceBalance, log=None):
         self.fb, self.log = fb, log
         self.J = None
-        self.ml = None
+        self.amg = None
         self.setups = 0
-        self.base_its = None  # iterations per decade of the first solve with the current hierarchy
+        self.base_its = None  # GMRES iterations per decade with a fresh hierarchy
         self.rebuild = False
+        # restart length: 30, fewer where the basis would not fit in ~2 GB
+        self.restart = int(max(10, min(30, 2.0e9 / (8.0 * fb.unknowns))))
 
     def _build(self):
-        import pyamg
-
         t = time.perf_counter()
+        self.amg = None
         B = self.fb.near_null_space()
-        rng = np.random.get_state()  # pyamg's spectral-radius estimates start from np.random.rand:
-        np.random.seed(12345)         # seed them, so that the relaxed state is reproducible bit for bit
-        try:
-            self.ml = pyamg.smoothed_aggregation_solver(
-                self.J, B=B, symmetry="hermitian", strength=("symmetric", {"theta": 0.0}),
-                smooth=("jacobi", {"omega": 4.0 / 3.0}), improve_candidates=None,
-                presmoother=("block_gauss_seidel", {"sweep": "forward"}),
-                postsmoother=("block_gauss_seidel", {"sweep": "backward"}), max_coarse=500, keep=False)
-        finally:
-            np.random.set_state(rng)
+        self.amg = _SAHierarchy(self.J, B, theta=self.theta)
         del B
         self.setups += 1
         self.base_its = None
         if self.log:
-            self.log(f"relaxation: AMG hierarchy {len(self.ml.levels)} levels, operator complexity "
-                     f"{self.ml.operator_complexity():.2f} ({time.perf_counter() - t:.1f} s)")
+            self.log(f"relaxation: AMG hierarchy {len(self.amg.ml.levels)} levels, operator complexity "
+                     f"{self.amg.operator_complexity():.2f} ({time.perf_counter() - t:.1f} s)")
 
     def solve(self, ux, uy, rhs, eta):
         self.J = self.fb.jacobian_bsr(ux, uy, out=None if self.J is None else self.J.data)
         self.fb.diagonal_shift(self.J)
-        if self.ml is None or self.rebuild:
-            self.ml = None
+        if self.amg is None or self.rebuild:
             self._build()
             self.rebuild = False
-        M = self.ml.aspreconditioner(cycle="V")
-        count = [0]
-
-        def cb(_):
-            count[0] += 1
-
-        restart = self.restart
-        du, info = spla.gmres(self.J, rhs, rtol=eta, atol=0.0, restart=restart,
-                              maxiter=max(1, self.max_krylov // restart), M=M,
-                              callback=cb, callback_type="pr_norm")
-        its = count[0]
-        decades = max(-math.log10(max(eta, 1e-16)), 0.5)
-        per = its / decades
+        else:
+            self.amg.refresh_smoother(self.J)
+        du, its, ok = _gmres(self.J, rhs, self.amg.precondition, eta, restart=self.restart,
+                             maxiter=self.max_krylov)
+        per = its / max(-math.log10(max(eta, 1e-16)), 0.5)
         if self.base_its is None:
             self.base_its = per
-        elif info != 0 or per > 2.0 * self.base_its + 2:
-            self.rebuild = True  # the hierarchy is stale: rebuild it for the next Newton step
+        elif not ok or per > 1.5 * self.base_its + 2:
+            self.rebuild = True  # the hierarchy has gone stale: rebuild it for the next Newton step
         return du, its
 
     def step_result(self, ratio: float) -> None:
         pass
-
-    def fresh(self) -> bool:
-        return True
 
 
 def _forcing(eta_prev: float | None, ratio: float | None, floor: float, eta_max: float = 0.1,
@@ -391,18 +652,20 @@ def relax(params: ModelParameters, grid: Grid, phi: np.ndarray, ux: np.ndarray, 
 
     Convergence: max|∇·P|·Δ / stress_scale ≤ tol, where stress_scale defaults
     to the largest |g_e P| of the initial state. ``solver``: "direct" (SuperLU),
-    "krylov" (AMG-preconditioned GMRES, inexact Newton) or "auto" (direct below
-    ``DIRECT_MAX_UNKNOWNS`` unknowns).
+    "krylov" (AMG-preconditioned GMRES, inexact Newton) or "auto" (direct up to
+    ``DIRECT_MAX_UNKNOWNS`` unknowns, ``DIRECT_MAX_UNKNOWNS_LINEAR`` for the linear energy).
     """
     t_start = time.perf_counter()
     if solver not in SOLVERS:
         raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
-    fb = ForceBalance(params, grid, phi, boundaries)
+    unknowns = 2 * (grid.ny - 2) * (grid.nx - 2)
+    if solver == "auto":
+        cap = DIRECT_MAX_UNKNOWNS_LINEAR if params.energy in LINEAR_ENERGIES else DIRECT_MAX_UNKNOWNS
+        solver = "direct" if unknowns <= cap else "krylov"
+    fb = ForceBalance(params, grid, phi, boundaries, fused=unknowns > FUSED_MIN_UNKNOWNS)
     fb.complete(ux, uy)
     nyi, nxi = fb.ni
     h = grid.spacing
-    if solver == "auto":
-        solver = "direct" if fb.unknowns <= DIRECT_MAX_UNKNOWNS else "krylov"
 
     def norm(res):
         return float(max(np.abs(res[0]).max(), np.abs(res[1]).max()))
@@ -423,11 +686,9 @@ def relax(params: ModelParameters, grid: Grid, phi: np.ndarray, ux: np.ndarray, 
     while hist[-1] > tol and it < max_iter:
         it += 1
         rhs = -np.stack([res[0], res[1]], axis=-1).reshape(-1)
-        r2 = float(np.linalg.norm(rhs))
-        # never ask the linear solve for more than the final tolerance needs (‖·‖∞ ≤ ‖·‖₂)
-        floor = min(0.5 * tol * stress_scale / h / r2, 0.1) if r2 > 0 else 0.1
-        # forcing from the decrease of ‖r‖∞ (what the stopping test measures; ‖r‖₂ falls faster)
-        eta = _forcing(eta, hist[-1] / hist[-2] if len(hist) > 1 else None, floor)
+        # inexact Newton: the linear solve stops at ‖J du + r‖∞ ≤ η‖r‖∞ (the norm of the stopping
+        # test), η by Eisenstat–Walker, never tighter than the final tolerance needs
+        eta = _forcing(eta, hist[-1] / hist[-2] if len(hist) > 1 else None, 0.5 * tol / hist[-1])
         du, k = lin.solve(ux, uy, rhs, eta)
         del rhs
         lin_its.append(int(k))
