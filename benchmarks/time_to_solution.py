@@ -72,7 +72,7 @@ RESULTS = Path(__file__).with_name("RESULTS.md")
 BEGIN, END = "<!-- time_to_solution:begin -->", "<!-- time_to_solution:end -->"
 
 #: Newton iterations of the box's static relaxation (None: the configured ``setup.relax_max_iter``)
-BOX_RELAX_MAX_ITER: int | None = 1
+BOX_RELAX_MAX_ITER: int | None = None  # the Newton–Krylov start relaxes 1001² in ~1 min
 
 PAPER_DT = 8e-4
 PAPER = (f"time.dt={PAPER_DT!r}", "time.phi_substeps=1")

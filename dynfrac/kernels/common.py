@@ -23,7 +23,7 @@ _BC_CODES = {"fixed": FIXED, "mirror": MIRROR}
 FIELDS = ("phi", "ux", "uy", "vx", "vy", "ax", "ay")
 
 #: φ within this of 1 counts as intact when the rows to sub-step are chosen (``reference.phi_band``)
-PHI_BAND_TOL = 1e-6
+PHI_BAND_TOL = 1e-4
 
 
 @dataclass(frozen=True)

@@ -216,15 +216,17 @@ def _damping_span(vs, rl, rc, ru, etas, a, b, sc, sl):
 
 @numba.njit(**_HELP)
 def _phi_row(degr_fn, kin_fn, phi0, r, sc, el, eu, vs, rv, dst, rd, sgl, sg2, sif2, srf, sge, left, right,
-             kappa, chidt, e_c, g_delta, ih2, idt, inv, ja, jb, sub):
+             kappa, chidt, e_c, g_delta, ih2, idt, inv, ja, jb, sub, sub_on):
     """φ_{c+1} on node row r → dst[rd] (stored precision), and g, 1/f, rate/f of it → sc rows;
     also g_e/(2Δ) of element row r−1 → sc[sge] (node row r−1's g in sc[sgl]) and the rate G → sc[_GR].
-    Rows of the sub-stepped band [ja, jb) take φ_{c+1} from ``sub`` (row r − ja + 1, see ``_phi_substep``)."""
+    Rows of the sub-stepped band [ja, jb) take φ_{c+1} from ``sub`` (row r − ja + 1, see ``_phi_substep``);
+    with ``sub_on`` the rows outside it take one step without the κ∇²φ term (``reference.phi_band``)."""
     nx = phi0.shape[1]
     ginv = 0.25 * inv
     gprev = 0.0
     inband = r >= ja and r < jb
     rb = r - ja + 1 if inband else 0
+    kap = 0.0 if (sub_on and not inband) else kappa
     for i in range(1, nx - 1):
         p = np.float64(phi0[r, i])
         g0, dg0, w0, dw0 = degr_fn(p)
@@ -234,7 +236,7 @@ def _phi_row(degr_fn, kin_fn, phi0, r, sc, el, eu, vs, rv, dst, rd, sgl, sg2, si
                + np.float64(phi0[r - 1, i]) - 4.0 * p) * ih2
         vx = np.float64(vs[_VX + rv, i])
         vy = np.float64(vs[_VY + rv, i])
-        G = kappa * lap - dg0 * e_node - dw0 * e_c + 0.5 * df0 * (vx * vx + vy * vy)
+        G = kap * lap - dg0 * e_node - dw0 * e_c + 0.5 * df0 * (vx * vx + vy * vy)
         pn = p + chidt * G
         pn = p if pn > p else pn  # irreversibility
         pn = pn if pn > 0.0 else 0.0  # and φ ≥ 0 (see reference.py)
@@ -345,7 +347,7 @@ def _sweep(energy_fn, stress_fn, degr_fn, kin_fn,
            phi0, ux0, uy0, vx0, vy0, ax, ay,
            phi1, ux1, uy1, vx1, vy1,
            etas, spans, left, right, dt, h, kappa, chi, e_c, g_delta, j_min,
-           second, nblocks, scratch, scratch_s, red, ja, jb, sub, sub_red, rmin):
+           second, nblocks, scratch, scratch_s, red, ja, jb, sub, sub_red, rmin, sub_on):
     """One sweep: (φ_c, u_c, v_c partial if ``second`` else complete, a_{c−1})
     → (φ_{c+1}, u_{c+1}, v_{c+1} partial, a_c in place); red[r] = Σ_row G Δφ; rmin[r] = min_row φ_{c+1}.
     Node rows [ja, jb) take φ_{c+1} from ``sub`` and their Σ G Δφ from ``sub_red`` (``_phi_substeps``)."""
@@ -412,7 +414,7 @@ def _sweep(energy_fn, stress_fn, degr_fn, kin_fn,
                 # that ring slot is overwritten at k = j0 + 1 before the first force reads it)
                 _phi_row(degr_fn, kin_fn, phi0, k, sc, _E + ql, _E + q, ss, rv, dst, rd, _G2 + ql, _G2 + q,
                          _IF2 + q, _RF + q, _GE2 + ql, left, right, kappa, chidt, e_c, g_delta, ih2, idt, inv,
-                         ja, jb, sub)
+                         ja, jb, sub, sub_on)
                 if own:
                     red[k] = sub_red[k - ja] if (k >= ja and k < jb) else _dissipation(phi1, phi0, k, sc)
                     rmin[k] = _row_min(phi1, k)
@@ -489,13 +491,21 @@ def _phi_prepare(energy_fn, stress_fn, degr_fn, kin_fn, phi, ux, uy, vx, vy, ja,
                 _copy_row(vy, r, bvy, lr)
 
 
+@numba.njit(fastmath={"reassoc"}, **_HELP)
+def _band_dissipation(gb, dst, src, lr):
+    """Σ_interior G (dst[lr] − src[lr]) of a band row, G in gb[lr − 1] (vectorised, order fixed by nx)."""
+    s = 0.0
+    for i in range(1, src.shape[1] - 1):
+        s += gb[lr - 1, i] * (np.float64(dst[lr, i]) - np.float64(src[lr, i]))
+    return s
+
+
 @numba.njit(**_OPTS)
-def _phi_substep(degr_fn, kin_fn, src, dst, be, bvx, bvy, left, right, kappa, chidt, e_c, g_delta, ih2, red):
+def _phi_substep(degr_fn, kin_fn, src, dst, be, bvx, bvy, gb, left, right, kappa, chidt, e_c, g_delta, ih2, red):
     """One forward-Euler φ sub-step (irreversibility, φ ≥ 0) on the band: src, dst hold node rows
-    ja − 1 … jb (the first and last are held at φ_c); red[r − ja] += Σ_row G Δφ."""
+    ja − 1 … jb (the first and last are held at φ_c); red[r − ja] += Σ_row G Δφ (G kept in gb)."""
     nb, nx = src.shape[0] - 2, src.shape[1]
     for lr in prange(1, nb + 1):
-        s = 0.0
         for i in range(1, nx - 1):
             p = np.float64(src[lr, i])
             g0, dg0, w0, dw0 = degr_fn(p)
@@ -508,8 +518,8 @@ def _phi_substep(degr_fn, kin_fn, src, dst, be, bvx, bvy, left, right, kappa, ch
             pn = p + chidt * G
             pn = p if pn > p else pn
             dst[lr, i] = pn if pn > 0.0 else 0.0
-            s += G * (np.float64(dst[lr, i]) - p)
-        red[lr - 1] += s
+            gb[lr - 1, i] = G
+        red[lr - 1] += _band_dissipation(gb, dst, src, lr)
         dst[lr, 0] = dst[lr, 1] if left == MIRROR else src[lr, 0]
         dst[lr, nx - 1] = dst[lr, nx - 2] if right == MIRROR else src[lr, nx - 1]
 
@@ -623,8 +633,9 @@ class CpuStepper:
         if getattr(self, "_band_key", None) != key:
             self._band_key = key
             self._band = (np.empty((nb, nx)), np.empty((nb, nx), s.dtype), np.empty((nb, nx), s.dtype),
-                          np.empty((nb + 2, nx), s.dtype), np.empty((nb + 2, nx), s.dtype), np.zeros(nb))
-        be, bvx, bvy, a, b, bred = self._band
+                          np.empty((nb + 2, nx), s.dtype), np.empty((nb + 2, nx), s.dtype), np.zeros(nb),
+                          np.empty((nb, nx)))
+        be, bvx, bvy, a, b, bred, gb = self._band
         _phi_prepare(en, st, dg, kn, s.phi, s.ux, s.uy, s.vx, s.vy, ja, jb, left, right, c.dt, c.spacing, c.g_delta,
                      c.j_min, second, min(self.nblocks, nb), self._buffers(s)[1][0], be, bvx, bvy)
         a[...] = s.phi[ja - 1:jb + 1]
@@ -633,7 +644,7 @@ class CpuStepper:
         k = self.phi_substeps
         chidt = c.chi * c.dt / k
         for _ in range(k):
-            _phi_substep(dg, kn, a, b, be, bvx, bvy, left, right, c.kappa, chidt, c.e_c, c.g_delta,
+            _phi_substep(dg, kn, a, b, be, bvx, bvy, gb, left, right, c.kappa, chidt, c.e_c, c.g_delta,
                          1.0 / (c.spacing * c.spacing), bred)
             a, b = b, a
         return a, bred
@@ -666,7 +677,7 @@ class CpuStepper:
                 _sweep(en, st, dg, kn, s.phi, s.ux, s.uy, s.vx, s.vy, s.ax, s.ay,
                        sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"], etas, spans, left, right,
                        c.dt, c.spacing, c.kappa, c.chi, c.e_c, c.g_delta, c.j_min, n > 0, self.nblocks,
-                       scr, scr_s, red, ja, jb, sub, sub_red, rmin)
+                       scr, scr_s, red, ja, jb, sub, sub_red, rmin, self.phi_substeps > 1)
                 self._swap(s, sp)
                 s.dissipated += float(red.sum()) * h2
                 s.step += 1

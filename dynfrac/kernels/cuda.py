@@ -168,6 +168,7 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
         sGr = cuda.shared.array((H2, W2), f64)
         ja = band[0]
         jb = band[1]
+        sub_on = band[2] > 0
 
         # 1. u_n, φ_n on nodes [-2, B+1]; v_n on nodes [-1, B] (outside the grid: φ = 1, u = v = 0)
         for k in range(tid, H4 * W4, NT):
@@ -227,6 +228,8 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
                 f, df = kin_fn(g, dg, g_delta)
                 e_node = 0.25 * (sE[r, c] + sE[r, c + 1] + sE[r + 1, c] + sE[r + 1, c + 1])
                 lap = (sP0[r + 1, c + 2] + sP0[r + 1, c] + sP0[r + 2, c + 1] + sP0[r, c + 1] - 4.0 * p) / h2
+                if sub_on and (j < ja or j >= jb):  # outside the band: no κ∇²φ (reference.phi_band)
+                    lap = 0.0
                 vx = sVx[r, c]
                 vy = sVy[r, c]
                 G = kappa * lap - dg * e_node - dw * e_c + 0.5 * df * (vx * vx + vy * vy)
@@ -477,6 +480,7 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
                     jb = 0
             band[0] = ja
             band[1] = jb
+            band[2] = 1
 
     @cuda.jit(fastmath=False)
     def prepare(s0, cst, band, enode, a, b):
@@ -654,11 +658,11 @@ class CudaStepper:
         part = cuda.to_device(np.zeros(self.nblocks, dtype=np.float64))
         ny, nx = self.grid.shape
         if self.phi_substeps > 1:
-            sub = (cuda.device_array(ny, np.float64), cuda.to_device(np.zeros(2, np.int64)),
+            sub = (cuda.device_array(ny, np.float64), cuda.to_device(np.zeros(3, np.int64)),
                    cuda.device_array((ny, nx), np.float64), cuda.to_device(np.ones((ny, nx), dtype)),
                    cuda.to_device(np.ones((ny, nx), dtype)), cuda.to_device(np.zeros((ny, nx), np.float64)))
         else:
-            sub = (None, cuda.to_device(np.zeros(2, np.int64)), None, cuda.to_device(np.ones((1, 1), dtype)), None,
+            sub = (None, cuda.to_device(np.zeros(3, np.int64)), None, cuda.to_device(np.ones((1, 1), dtype)), None,
                    None)
         return DeviceState([b0, b1], acc, part, dtype, s.step, s.dissipated, sub)
 

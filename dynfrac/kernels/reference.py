@@ -74,13 +74,13 @@ def phi_band(phi: np.ndarray) -> tuple[int, int] | None:
     """The node rows [ja, jb) whose φ is sub-stepped: every interior row within one row of a row
     holding some φ < 1 − PHI_BAND_TOL (one enclosing range); None when there is none.
 
-    Outside the band φ and its neighbour rows are within PHI_BAND_TOL of 1, so ∇²φ ≈ 0 there and
-    one forward-Euler step (reaction only) is free of the diffusion limit; a row whose φ drifts
-    below 1 − PHI_BAND_TOL joins the band at the next step, so what the long step can do to the
-    tail of a profile is bounded by a few PHI_BAND_TOL. (The KKL profile's tail, 1 − φ ∝
-    e^{−√6 |y|/ξ}, stays below 1 in float64 out to |y| ≈ 15ξ: without the tolerance the band would
-    be most of a small strip.) Rows ja − 1 and jb stay at φ_n during the sub-steps. Every backend
-    sub-steps exactly these rows.
+    Outside the band φ and its neighbour rows are within PHI_BAND_TOL of 1; there φ takes one
+    forward-Euler step of the reaction terms only, *without* κ∇²φ — the long step would make the
+    diffusion term unstable there (measured: with it, the tiny tail deficits grew by ≈ 4× per step
+    until every row of the strip sat at 1 − PHI_BAND_TOL). The band grows physically: a row whose φ
+    falls below 1 − PHI_BAND_TOL brings its neighbour row in, which then diffuses. What is dropped is
+    the diffusion of deficits below PHI_BAND_TOL (energy ≲ 6·PHI_BAND_TOL² e_c per area). Rows ja − 1
+    and jb stay at φ_n during the sub-steps. Every backend sub-steps exactly these rows.
     """
     damaged = np.flatnonzero(np.min(phi, axis=1) < 1.0 - PHI_BAND_TOL)
     if damaged.size == 0:
@@ -126,12 +126,14 @@ class ReferenceStepper:
         P = stress_on(self.energy, F, self.const.j_min)
         return divergence(*(g_e * p for p in P), self.grid.spacing)
 
-    def phi_rate(self, phi: np.ndarray, e_node: np.ndarray, v2: np.ndarray) -> np.ndarray:
-        """G = κ∇²φ − g′e − w′e_c + ½f′|v|² at interior nodes (so that χG = ∂tφ before the clamps)."""
+    def phi_rate(self, phi: np.ndarray, e_node: np.ndarray, v2: np.ndarray, diffuse=None) -> np.ndarray:
+        """G = κ∇²φ − g′e − w′e_c + ½f′|v|² at interior nodes (so that χG = ∂tφ before the clamps);
+        ``diffuse``: per interior row, whether the κ∇²φ term is kept (default: every row)."""
         c, h = self.const, self.grid.spacing
         g, dg, _, dw = self.degr(phi[1:-1, 1:-1])
         _, df = self.kin(g, dg, c.g_delta)
-        return c.kappa * laplacian(phi, h) - dg * e_node - dw * c.e_c + 0.5 * df * v2
+        kap = c.kappa if diffuse is None else np.where(diffuse, c.kappa, 0.0)[:, None]
+        return kap * laplacian(phi, h) - dg * e_node - dw * c.e_c + 0.5 * df * v2
 
     def phi_update(self, phi0, e_node, v2, dt, dtype):
         """φ_{n+1} from φ_n (node array) with e_node, |v|² (interior arrays) frozen; returns
@@ -147,10 +149,15 @@ class ReferenceStepper:
             _columns(new, phi, self.boundaries)
             return new.astype(dtype).astype(np.float64)  # stored precision
 
-        G = self.phi_rate(phi0, e_node, v2)
+        band = phi_band(phi0) if k > 1 else None
+        diffuse = None
+        if k > 1:  # outside the band one step without κ∇²φ (see phi_band)
+            diffuse = np.zeros(phi0.shape[0] - 2, dtype=bool)
+            if band is not None:
+                diffuse[band[0] - 1:band[1] - 1] = True
+        G = self.phi_rate(phi0, e_node, v2, diffuse)
         phi1 = euler(phi0, G, c.chi * dt)
         diss = float(np.sum(G * (phi1[I] - phi0[I])))
-        band = phi_band(phi0) if k > 1 else None
         if band is not None:
             ja, jb = band  # node rows [ja, jb) take k sub-steps; rows ja − 1 and jb are held at φ_n
             rows = slice(ja - 1, jb + 1)
