@@ -17,7 +17,8 @@ prestrained 𝒲/Γ0 = 50 strip (s = 1.16) that blew up at 0.87 × the unstraine
 
 Light mass. A node of mass f Δ² (f = f_min at φ = 0) whose four elements have g_e ≤ ¾ (its own
 g = 0, three intact corners) and whose neighbours are heavy (f ≈ 1, effectively fixed on its time
-scale) oscillates at ω² = λ_max(K)/(f Δ²), K = ¾ (A(e_x) + A(e_y)) its own stiffness (each element sees the node's displacement δ through δF = (δ/2Δ) u ⊗ (±1, ±1)).
+scale) oscillates at ω² = λ_max(K)/(f Δ²), K = ¾ (A(e_x) + A(e_y)) its own stiffness (each element
+sees the node's displacement δ through δF = (δ/2Δ) u ⊗ (±1, ±1)); evaluated at the same states.
 For the linear energy K = 3.75 I: Δt ≤ C_B Δ √(f_min/3.75), 1.79× the older lattice-mode estimate
 C_B Δ/(2c_d) √(f_min/¾). Damaged elements compressed into the J < J_min branch of the neo-Hookean
 energy are much stiffer (e_JJ = 24/(J + J_min)⁴, up to 1.5·10⁴ at J = 0); their stiffness is g_e C with
@@ -36,11 +37,12 @@ from .energies import ENERGIES
 #: safety fraction applied to every limit when a given time step is checked
 SAFETY = 0.9
 #: fraction of the mechanical limit that ``time.dt = "auto"`` takes, per strain energy (others: the
-#: smallest). Measured (validation/time_step.md): linear — a 6ξ strip at 24 % grip strain blew up at 0.9×
-#: once a branch reached the grip row, ran at 0.81×; the ℓ = 0 H = 60ξ tip-split ran at 0.8×. Neo-Hookean
-#: — the KKL H = 60ξ, 𝒲/Γ0 = 3 strip blew up in its branches after the tip-split at 0.8×, 0.59× (with
-#: 12 φ sub-steps too, so not the φ update) and ran at 0.44×: the broken material of a branch is
-#: compressed into the stiff J < J_min branch, which no load-time bound sees.
+#: smallest). Measured (validation/time_step.md, time_step_stability.json): linear — the ℓ = 0 H = 60ξ
+#: tip-split ran at 0.9× and 0.8× and passed the accuracy criteria. Neo-Hookean — a 6ξ strip at 24 % grip
+#: strain blew up at 0.9× once a branch reached the grip row (ran at 0.81×); the KKL H = 60ξ, 𝒲/Γ0 = 3
+#: strip blew up in its branches after the tip-split at 0.8× and 0.59× (with 12–18 φ sub-steps too, so
+#: not the φ update) and ran at 0.44×: the broken material of a branch is compressed into the stiff
+#: J < J_min branch, which no load-time bound sees.
 AUTO_FRACTIONS = {"linear": 0.8, "neo-hookean": 0.4}
 
 
