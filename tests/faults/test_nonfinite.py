@@ -5,9 +5,10 @@ Policy (docs/RELIABILITY.md): ``--resume`` after such a stop restarts from the l
 checkpoint; the computation being deterministic, an unchanged configuration stops again at the
 same step (it never continues past a non-finite state); a changed one needs ``--force``.
 
-- A real blow-up at an accepted Δt: g_δ = 10⁻³ under 𝒲/Γ0 = 200 (grip strain ≈ 3) with time.dt = "auto"
-  (0.9 × the light-mass limit, which is computed at F = I and at the grips' strain, not at the far larger
-  local stretch beside the crack): the breaking strip goes non-finite in the first tick (100 steps).
+- A real blow-up at an accepted Δt: g_δ = 10⁻³ under 𝒲/Γ0 = 50 (grip strain 1.16) with Δt = 0.0056, just
+  inside 0.9 × the light-mass limit (computed at F = I, at the grips' strain and laterally free beside a
+  crack face — not at the larger local stretch and compression of the breaking strip, which is why
+  ``time.dt = "auto"`` takes only 0.4 of it for the neo-Hookean): non-finite in the first tick (400 steps).
   (Kinetic 'one', β = 28, Δt = 0.15 under 𝒲/Γ0 = 50 used to be the recipe; the strain-aware elastic limit
   now refuses that Δt — 0.9 × 0.0896 is allowed — and at the allowed Δt that strip runs to d/H = 1.77.)
 - An injected one, mid-run: the ``nan-at-step`` fault puts a NaN into v_x at the centre node; the
@@ -51,18 +52,18 @@ def real_blow_up_stops_and_resume_stops_again(tmp_path):
     run = tmp_path / "run"
     from dynfrac.io import load_config
 
-    over = ["model.g_delta=0.001", "loading.w_over_gamma0=200.0", "time.dt=auto", "time.phi_substeps=auto",
-            "output.timeseries_every=100"]
+    over = ["model.g_delta=0.001", "loading.w_over_gamma0=50.0", "time.dt=0.0056", "time.phi_substeps=auto",
+            "output.timeseries_every=400"]
     blow = tuple(x for o in over for x in ("--set", o))
     dt = load_config(STRIP, over).time.dt
     r = dynfrac("run", STRIP, "--out", run, *blow)
-    check_stop(r, run, 100, dt=dt)
+    check_stop(r, run, 400, dt=dt)
     (ck,) = list_checkpoints(run / "checkpoints")  # the initial state only: the bad one was not saved
     good = ck[1].read_bytes()
     state, _ = read_checkpoint(ck[1])
     assert state.step == 0 and all(np.isfinite(a).all() for a in state.arrays().values())
     r = dynfrac("run", "--resume", run)  # unchanged configuration: the same stop, nothing overwritten
-    check_stop(r, run, 100, dt=dt)
+    check_stop(r, run, 400, dt=dt)
     assert [c[0] for c in list_checkpoints(run / "checkpoints")] == [0] and ck[1].read_bytes() == good
     count("non-finite stops", 2)
 

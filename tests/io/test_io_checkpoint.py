@@ -161,7 +161,7 @@ def test_config_mismatch_is_refused_unless_forced(tmp_path):
     assert load_latest_checkpoint(tmp_path, expected_hash=config_hash(c)).state.step == 100
     with pytest.raises(CheckpointMismatch) as ei:
         load_latest_checkpoint(tmp_path, expected_config=b)
-    assert ei.value.keys == ["model.beta", "grid.width", "time.phi_substeps", "setup.crack_length"]
+    assert ei.value.keys == ["model.beta", "grid.width", "setup.crack_length"]
     assert "model.beta" in str(ei.value) and "\n" not in str(ei.value)
     with pytest.raises(CheckpointMismatch):
         load_latest_checkpoint(tmp_path, expected_hash=config_hash(b))

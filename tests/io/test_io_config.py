@@ -285,8 +285,8 @@ def test_hash_is_stable_and_ignores_only_the_excluded_keys():
 def test_diff_configs_lists_dotted_keys():
     a = Config()
     b = load_config(None, ["model.beta=2.8", "run.threads=2", "grid.width=100.0"])
-    assert diff_configs(a, b) == ["model.beta", "grid.width", "time.phi_substeps", "setup.crack_length", "run.threads"]
-    assert diff_configs(a, b, hashed_only=True) == ["model.beta", "grid.width", "time.phi_substeps", "setup.crack_length"]
+    assert diff_configs(a, b) == ["model.beta", "grid.width", "setup.crack_length", "run.threads"]
+    assert diff_configs(a, b, hashed_only=True) == ["model.beta", "grid.width", "setup.crack_length"]
     assert diff_configs(a, a) == []
 
 

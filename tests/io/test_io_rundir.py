@@ -50,7 +50,7 @@ def test_reopen_same_config_and_refuse_a_different_one(tmp_path):
     other = load_config(None, ["model.beta=2.8"])
     with pytest.raises(ConfigMismatch) as ei:
         RunDirectory.create(path, other)
-    assert ei.value.keys == ["model.beta", "time.phi_substeps"]  # β moves the diffusion limit
+    assert ei.value.keys == ["model.beta"]
     assert rd.load_config().model.beta == 0.28  # untouched
     rd = RunDirectory.create(path, other, force=True)
     assert rd.load_config().model.beta == 2.8
