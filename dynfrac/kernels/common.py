@@ -26,6 +26,18 @@ FIELDS = ("phi", "ux", "uy", "vx", "vy", "ax", "ay")
 PHI_BAND_TOL = 1e-4
 
 
+def band_from_row_minima(rmin) -> tuple[int, int] | None:
+    """The sub-stepped node rows [ja, jb) from the per-row minima of φ: every interior row within one row
+    of a row whose minimum is below 1 − PHI_BAND_TOL (one enclosing range); None when there is none.
+    (The same rule in every backend: ``reference.phi_band``, ``cpu``, the ``cuda`` kernel ``find_band``.)"""
+    damaged = np.flatnonzero(np.asarray(rmin) < 1.0 - PHI_BAND_TOL)
+    if damaged.size == 0:
+        return None
+    ny = len(rmin)
+    ja, jb = max(1, int(damaged[0]) - 1), min(ny - 1, int(damaged[-1]) + 2)
+    return (ja, jb) if ja < jb else None
+
+
 @dataclass(frozen=True)
 class Grid:
     """A uniform square grid: ``nx`` × ``ny`` nodes of spacing ``spacing`` (ξ)."""

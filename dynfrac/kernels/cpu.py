@@ -62,7 +62,7 @@ import numpy as np
 from numba import prange
 
 from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
-from .common import MIRROR, PHI_BAND_TOL, Boundaries, Grid, State, StepConstants
+from .common import MIRROR, Boundaries, Grid, State, StepConstants, band_from_row_minima
 
 _OPTS = dict(parallel=True, nogil=True, error_model="numpy")
 _HELP = dict(nogil=True, error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
@@ -532,16 +532,6 @@ def _nonzero_spans(eta: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(edges.reshape(-1, 2), dtype=np.int64)
 
 
-def _band_of(rmin: np.ndarray) -> tuple[int, int] | None:
-    """The sub-stepped node rows [ja, jb) from the per-row minima of φ (``reference.phi_band``)."""
-    damaged = np.flatnonzero(rmin < 1.0 - PHI_BAND_TOL)
-    if damaged.size == 0:
-        return None
-    ny = rmin.shape[0]
-    ja, jb = max(1, int(damaged[0]) - 1), min(ny - 1, int(damaged[-1]) + 2)
-    return (ja, jb) if ja < jb else None
-
-
 def _row_stride(nx: int, itemsize: int) -> int:
     """Scratch row length (elements): ≥ nx and an odd number of 64-byte cache lines, so that
     the rows of a block do not all fall in the same L1 cache sets."""
@@ -670,7 +660,7 @@ class CpuStepper:
             for n in range(nsteps):
                 ja, jb, sub, sub_red = 0, 0, none, red
                 if self.phi_substeps > 1:
-                    band = _band_of(rmin)
+                    band = band_from_row_minima(rmin)
                     if band is not None:
                         ja, jb = band
                         sub, sub_red = self._substeps(s, ja, jb, n > 0)

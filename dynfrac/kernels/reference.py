@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
-from .common import FIXED, MIRROR, PHI_BAND_TOL, Boundaries, Grid, State, StepConstants
+from .common import FIXED, MIRROR, Boundaries, Grid, State, StepConstants, band_from_row_minima
 from .pointwise import energy_on, stress_on
 
 
@@ -82,12 +82,7 @@ def phi_band(phi: np.ndarray) -> tuple[int, int] | None:
     the diffusion of deficits below PHI_BAND_TOL (energy ≲ 6·PHI_BAND_TOL² e_c per area). Rows ja − 1
     and jb stay at φ_n during the sub-steps. Every backend sub-steps exactly these rows.
     """
-    damaged = np.flatnonzero(np.min(phi, axis=1) < 1.0 - PHI_BAND_TOL)
-    if damaged.size == 0:
-        return None
-    ny = phi.shape[0]
-    ja, jb = max(1, int(damaged[0]) - 1), min(ny - 1, int(damaged[-1]) + 2)
-    return (ja, jb) if ja < jb else None
+    return band_from_row_minima(np.min(phi, axis=1))
 
 
 class ReferenceStepper:
