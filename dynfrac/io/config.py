@@ -4,7 +4,7 @@ A configuration is a TOML document with the sections ``[model]``, ``[grid]``,
 ``[loading]``, ``[time]``, ``[setup]``, ``[damping]``, ``[run]`` and
 ``[output]``; every key is optional and every section may be omitted, so an
 empty file (or ``Config()``) is the embedded default run: a small strip
-H = 40ξ, W = 80ξ at 𝒲/Γ0 = 2 that accelerates to ≈ 0.9 c_s in ≈ 10^5 steps.
+H = 40ξ, W = 80ξ at 𝒲/Γ0 = 2 that accelerates to ≈ 0.9 c_s in ≈ 10^4 steps (time.dt = "auto").
 ``describe_config()`` renders the full key reference (also in the README).
 
 Loading never raises anything but :class:`ConfigError`, whose message is one
