@@ -81,7 +81,8 @@ def figure(results: list[dict], path: Path) -> None:
         lab = f"$\\mathcal{{W}}/\\Gamma_0$ = {r['w_over_gamma0']:g}, g_δ = {r['g_delta']:g}"
         d = (x - x[0]) / H
         axes[0].plot(d, v, lw=1.0, color=f"C{n}", label=lab)
-        axes[1].plot(x, y - r["y_median"], lw=0.8, color=f"C{n}", label=lab)
+        late = x > x[0] + 20.0  # after the seed tip's first 20ξ (it settles from y = 0 onto y = −Δ/2)
+        axes[1].plot(x[late], y[late] - r["y_median"], lw=0.8, color=f"C{n}", label=lab)
         axes[2].semilogy(1.0 / np.maximum(k[1:], 1e-9), spec[1:], lw=1.0, color=f"C{n}", label=lab)
     axes[0].axhline(0.9325, color="0.5", ls=":", lw=1.0, label="$c_R$ = 0.9325 $c_s$")
     axes[0].set_xlabel("d / H")
@@ -91,6 +92,7 @@ def figure(results: list[dict], path: Path) -> None:
     axes[0].set_title("ℓ = 0 (linear energy), modified degradation, W = H = 200ξ, β = 0.28", fontsize=10)
     axes[1].set_xlabel("$x_{tip}$ (lab frame, ξ)")
     axes[1].set_ylabel("$y_{tip}$ − median  (ξ)")
+    axes[1].set_title("tip path (the first 20ξ, where the seed tip settles onto y = −Δ/2, left out)", fontsize=9)
     axes[1].legend(fontsize=8)
     axes[2].set_xlim(2, 100)
     axes[2].set_xscale("log")
