@@ -73,7 +73,7 @@ CPU_STEPS = 20  # steps per CpuStepper.step call
 MIN_COPY_BYTES = 1 << 30  # per array: well beyond any last-level cache (and the kernel's working set)
 MAX_COPY_BYTES = 4 << 30
 COPY_REPEATS, COPY_REPEATS_QUICK = 10, 5
-RESULTS = Path(__file__).with_name("RESULTS.md")
+from results_file import RESULTS, write_section  # noqa: E402  (benchmarks/ is the script's own directory)
 BEGIN, END = "<!-- step_throughput:begin -->", "<!-- step_throughput:end -->"
 
 
@@ -378,16 +378,7 @@ def markdown(result: dict) -> str:
 
 
 def write_results(text: str, path: Path = RESULTS) -> None:
-    if path.exists():
-        old = path.read_text()
-        if BEGIN in old and END in old:
-            head, rest = old.split(BEGIN, 1)
-            _, tail = rest.split(END, 1)
-            path.write_text(head + text.rstrip("\n") + tail)
-            return
-        path.write_text(old.rstrip("\n") + "\n\n" + text)
-        return
-    path.write_text("# Benchmark results\n\n" + text)
+    write_section(text, BEGIN, END, path)
 
 
 def main(argv=None) -> int:

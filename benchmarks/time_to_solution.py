@@ -68,7 +68,7 @@ from dynfrac.io import load_config
 from dynfrac.kernels import make_stepper
 from dynfrac.simulation import Simulation
 
-RESULTS = Path(__file__).with_name("RESULTS.md")
+from results_file import RESULTS, write_section  # noqa: E402  (benchmarks/ is the script's own directory)
 BEGIN, END = "<!-- time_to_solution:begin -->", "<!-- time_to_solution:end -->"
 
 #: Newton iterations of the box's static relaxation (None: the configured ``setup.relax_max_iter``)
@@ -357,16 +357,7 @@ def markdown(result: dict) -> str:
 
 
 def write_results(text: str, path: Path = RESULTS) -> None:
-    if path.exists():
-        old = path.read_text()
-        if BEGIN in old and END in old:
-            before, rest = old.split(BEGIN, 1)
-            _, after = rest.split(END, 1)
-            path.write_text(before + text.rstrip("\n") + after)
-            return
-        path.write_text(old.rstrip("\n") + "\n\n" + text)
-        return
-    path.write_text("# Benchmark results\n\n" + text)
+    write_section(text, BEGIN, END, path)
 
 
 def default_threads() -> tuple[int, str]:
