@@ -45,6 +45,7 @@ from .io.atomic import TMP_SUFFIX
 from .kernels import check_backend, make_stepper
 from .kernels.reference import discrete_energies
 from .setups import build_setup
+from .setups.kick import Kick
 
 VELOCITY_WINDOW = 1.0  # ξ/c_s: the tip speed is the least-squares slope of x_tip(t) over this window
 TRANSIENT_TIME = 2.0  # ξ/c_s: v_max ignores the first moments, while the seeded φ profile relaxes
@@ -224,6 +225,7 @@ class Simulation:
         self.backend = backend or config.run.backend
         self.params = config.model_params()
         self.setup = build_setup(config)
+        self.kick = Kick.from_config(config)  # one-off lateral tip kick (None: none)
         self.grid = self.setup.grid
         self.dt = config.time.dt
         rep = config.time_step_report()
@@ -305,7 +307,9 @@ class Simulation:
         keep = list(range(max(0, len(tt) - 3), len(tt))) if len(keep) < 3 else keep
         ex["tip_t"] = [tt[k] for k in keep]
         ex["tip_x"] = [xx[k] for k in keep]
-        v = smoothed_velocity(np.array(ex["tip_t"]), np.array(ex["tip_x"]), VELOCITY_WINDOW)
+        # a speed only once the window is full (the tip history starts at t = 0): NaN before, a blank in the CSV
+        v = (smoothed_velocity(np.array(ex["tip_t"]), np.array(ex["tip_x"]), VELOCITY_WINDOW)
+             if t >= VELOCITY_WINDOW - 1e-9 else float("nan"))
         ex["x_tip"], ex["y_tip"], ex["v"] = tip.x, tip.y, v
         if np.isfinite(v) and t > TRANSIENT_TIME:  # skip the initial relaxation of the φ profile
             ex["v_max"] = max(ex.get("v_max", 0.0), v)
@@ -427,6 +431,7 @@ class Simulation:
                     if self.setup.treadmill_shift(state, row["x_tip"]):
                         pass
                     stepper.damping = self.setup.damping_profile(state.extra["x0"], state.extra["x_tip"])
+                    self._maybe_kick(state, row)
                     state.extra["wall"] = wall_prev + (_time.perf_counter() - wall0)
                     if ts is not None:
                         self._faults.row(self.rundir.timeseries, row, self.columns)
@@ -465,6 +470,18 @@ class Simulation:
                     except Exception as exc:  # figures must never lose a run
                         self.log(f"figures: not written ({exc})")
         return summary
+
+    def _maybe_kick(self, state, row) -> None:
+        """Apply the configured one-off lateral kick at the first observation at or after its time."""
+        if self.kick is None or not self.kick.due(row["t"], "kicked_at_step" in state.extra):
+            return
+        if not (np.isfinite(row["x_tip"]) and np.isfinite(row["y_tip"])):
+            return  # no tip to kick yet: try again at the next observation
+        peak = self.kick.apply(state.vy, self.grid.spacing, state.extra["x0"], self.setup.y0,
+                               row["x_tip"], row["y_tip"])
+        state.extra["kicked_at_step"] = state.step
+        self.log(f"kick: v_y += {peak:.3g} c_s (σ = {self.kick.radius:g}ξ) at the tip "
+                 f"(x = {row['x_tip']:.2f}ξ, y = {row['y_tip']:.3f}ξ), t = {row['t']:.2f}, step {state.step}")
 
     def _stop_reason(self, state, wall0):
         cfg = self.cfg

@@ -17,7 +17,10 @@ validation time, so a validated :class:`Config` is fully explicit:
 (2.0 unless ``loading.delta_y`` is given), ``setup.crack_length`` (strip:
 width/2; centred: 0.1·width) and ``setup.treadmill`` (strip: true; centred:
 false). ``config_to_toml`` writes this resolved form; loading it gives an equal
-``Config`` (and the same :func:`config_hash`).
+``Config`` (and the same :func:`config_hash`). One exception: ``output.fields_every = "auto"``
+stays "auto" in the Config (and the hash): its value depends on the stopping rules, which the hash
+leaves out so that a run can be extended; :meth:`Config.fields_interval` computes it, and the run
+fixes it when it starts (kept in its checkpoints, recorded in summary.json and fields.zarr).
 
 Overrides (``--set section.key=value``) are parsed with TOML value syntax
 (``1e-3``, ``true``, ``"text"``), falling back to the bare text as a string
@@ -89,6 +92,11 @@ HASH_EXCLUDED_KEYS: frozenset[str] = frozenset(
 )
 
 _MAX_NODES_PER_SIDE = 1_000_000
+
+#: output.fields_every = "auto": about this many snapshots over the expected run …
+AUTO_SNAPSHOTS = 20
+#: … whose length is estimated from run.max_distance at this crack speed (c_s)
+EXPECTED_SPEED = 0.8
 
 
 # --------------------------------------------------------------------------- errors
@@ -338,6 +346,15 @@ class SetupSection(_Section):
         1e-6, "Amplitude of the random perturbation added to u to break mirror symmetry.", units="ξ", ge=0.0
     )
     seed: int = _f(0, "Seed of that perturbation's random generator.", ge=0)
+    kick_time: float | None = _f(
+        None,
+        "Time of a one-off lateral kick of the tip: v_y += A·exp(−r²/2σ²) about the tip (even in y, so "
+        "it breaks the mirror symmetry), applied at the first observation at or after this time.",
+        units="ξ/c_s", default_text="unset (no kick)", ge=0.0,
+    )
+    kick_amplitude: float = _f(0.01, "Amplitude A of that kick (lateral velocity at the tip).", units="c_s",
+                               gt=0.0, le=1.0)
+    kick_radius: float = _f(2.0, "Gaussian radius σ of that kick.", units="ξ", gt=0.0)
 
 
 class DampingSection(_Section):
@@ -386,13 +403,26 @@ class OutputSection(_Section):
     section: ClassVar[str] = "output"
 
     timeseries_every: int = _f(100, "Steps between rows of timeseries.csv.", units="steps", ge=1)
-    fields_every: float = _f(
-        200.0, "Simulated time between field snapshots in fields.zarr (0 = never).", units="ξ/c_s", ge=0.0
+    fields_every: float | Literal["auto"] = _f(
+        "auto",
+        "Simulated time between field snapshots in fields.zarr (0 = never), or \"auto\": the run's expected "
+        "length / 20 (from run.max_time, run.max_steps and run.max_distance at 0.8 c_s, whichever ends it first; "
+        "two significant digits, at least one time-series tick), fixed when the run starts. A snapshot of the "
+        "final state is always added at the end of a run.",
+        units="ξ/c_s",
+        default_text="auto",
     )
     checkpoint_every: int = _f(5000, "Steps between checkpoints.", units="steps", ge=1)
     checkpoint_wall_seconds: float = _f(600.0, "Also checkpoint after this much wall-clock time.", units="s", gt=0.0)
     keep_checkpoints: int = _f(2, "Checkpoints kept (older ones are pruned).", ge=1)
     figures: bool = _f(True, "Write figures to figures/ at the end of the run.")
+
+    @field_validator("fields_every")
+    @classmethod
+    def _fields_every_range(cls, v):
+        if v != "auto" and not (isinstance(v, float) and v >= 0.0):
+            raise PydanticCustomError("fields_every", 'must be ≥ 0 (0 = never) or "auto", got {v}', {"v": repr(v)})
+        return v
 
 
 SECTIONS: dict[str, type[_Section]] = {
@@ -605,6 +635,32 @@ class Config(BaseModel):
             out["auto_fraction"] = auto_fraction(self.model.energy)
         return out
 
+    def expected_run_time(self) -> float:
+        """The simulated time the stopping rules are expected to give (ξ/c_s): the least of run.max_time,
+        run.max_steps·Δt, run.max_distance·H and (without treadmill) the free length to the box's end, the
+        last two at :data:`EXPECTED_SPEED`. A rough guide for output.fields_every = "auto" only."""
+        r, g, s = self.run, self.grid, self.setup
+        ends = [r.max_distance * g.height / EXPECTED_SPEED]
+        if r.max_time is not None:
+            ends.append(r.max_time)
+        if r.max_steps is not None:
+            ends.append(r.max_steps * self.time.dt)
+        if not s.treadmill:
+            free = (0.5 * g.width if s.kind == "centered" else g.width - 5.0) - s.crack_length
+            ends.append(max(free, g.spacing) / EXPECTED_SPEED)
+        return float(min(ends))
+
+    def fields_interval(self) -> float:
+        """output.fields_every in ξ/c_s: the given number, or for "auto" the expected run time / 20 to two
+        significant digits, at least one time-series tick (output.timeseries_every·Δt). 0 = no snapshots."""
+        fe = self.output.fields_every
+        if fe != "auto":
+            return float(fe)
+        tick = self.output.timeseries_every * self.time.dt
+        raw = self.expected_run_time() / AUTO_SNAPSHOTS
+        nice = float(f"{raw:.2g}") if raw > 0 and math.isfinite(raw) else tick
+        return max(nice, tick)
+
     # --- derived ------------------------------------------------------------
     def model_params(self):
         """The :class:`dynfrac.model.ModelParameters` of [model]."""
@@ -697,7 +753,8 @@ def _choices(section: str, key: str) -> list[str] | None:
 
 
 #: keys that take a number or the string "auto": their allowed values, as the reference writes them
-_AUTO_KEYS = {("time", "dt"): 'a number > 0, or "auto"', ("time", "phi_substeps"): 'an integer in [1, 1000], or "auto"'}
+_AUTO_KEYS = {("time", "dt"): 'a number > 0, or "auto"', ("time", "phi_substeps"): 'an integer in [1, 1000], or "auto"',
+              ("output", "fields_every"): 'a number ≥ 0 (0 = never), or "auto"'}
 
 
 def _allowed(section: str, key: str, with_type: bool = True) -> str:
