@@ -6,6 +6,9 @@
   dynfrac sweep SWEEP.toml [--out DIR] [--workers N] [--dask ADDRESS] [--backend B]
   dynfrac info
   dynfrac config            (the configuration reference, Markdown)
+  dynfrac export RUN --to netcdf|vtk [--out PATH]      (dynfrac.cli_tools, docs/outputs.md)
+  dynfrac movie RUN [--field phi|strain] [--out PATH]
+  dynfrac compare RUN RUN… [--out PATH]
 
 Exit status: 0 done (or stopped by a rule), 2 bad input (one line on stderr,
 nothing written), 3 the run stopped on a non-finite or runaway state, 4 an
@@ -50,6 +53,9 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--preset", action="store_true", help="SWEEP_FILE names a built-in study preset")
     sub.add_parser("info", help="backends, versions, threads")
     sub.add_parser("config", help="print the configuration reference (Markdown)")
+    from .cli_tools import add_parsers as _add_tool_parsers  # export, movie, compare
+
+    _add_tool_parsers(sub)
     return p
 
 
@@ -171,10 +177,16 @@ def _cmd_sweep(a) -> int:
     return run_sweep_command(a)
 
 
+def _tool_commands() -> dict:
+    from .cli_tools import COMMANDS
+
+    return COMMANDS
+
+
 def main(argv=None) -> int:
     a = _parser().parse_args(argv)
     fn = {"run": _cmd_run, "plot": _cmd_plot, "info": _cmd_info, "config": _cmd_config,
-          "analyze": _cmd_analyze, "sweep": _cmd_sweep}[a.command]
+          "analyze": _cmd_analyze, "sweep": _cmd_sweep, **_tool_commands()}[a.command]
     try:
         return fn(a)
     except KeyboardInterrupt:

@@ -16,6 +16,7 @@ Usage::
 """
 from __future__ import annotations
 
+import csv
 import errno
 import math
 import os
@@ -28,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .diagnostics.tip import locate_tip, smoothed_velocity
+from .diagnostics.tip import crack_anchor, format_event, locate_tip, smoothed_velocity, track_tip
 from .io import (
     CheckpointWarning,
     FieldWriter,
@@ -42,9 +43,13 @@ from .io import (
     truncate_timeseries,
 )
 from .io.atomic import TMP_SUFFIX
+from .io.rundir import RunDirRefused
 from .kernels import check_backend, make_stepper
+from .diagnostics.budget import damping_power
 from .kernels.reference import discrete_energies
+from .model import ENERGIES
 from .setups import build_setup
+from .setups.relax import check_converged
 from .setups.kick import Kick
 
 VELOCITY_WINDOW = 1.0  # ξ/c_s: the tip speed is the least-squares slope of x_tip(t) over this window
@@ -52,7 +57,7 @@ TRANSIENT_TIME = 2.0  # ξ/c_s: v_max ignores the first moments, while the seede
 SPLIT_CHECK_INTERVAL = 1.0  # ξ/c_s between tip-split checks of run.stop_after_split
 RUNAWAY_SPEED = 50.0  # c_s: |v| above this anywhere is a runaway state
 TIMESERIES_COLUMNS = ["step", "t", "x_tip", "y_tip", "v", "d_over_H", "x_offset", "T", "U", "U_strain",
-                      "dissipated", "E_total", "max_speed", "min_phi"]
+                      "dissipated", "E_total", "max_speed", "min_phi", "damped", "treadmill", "E_balance"]
 
 
 class RunStopped(Exception):
@@ -215,11 +220,13 @@ class Simulation:
       backend: override ``run.backend``.
       resume: continue from the newest good checkpoint in ``out``.
       force: resume even if the configuration's hash differs.
+      before_create: called with no arguments after every check passed, just before the run directory is
+        created or reopened (``dynfrac run --force`` moves the old run aside there).
       log: callable for one-line messages (default: print to stderr).
     """
 
     def __init__(self, config, out: str | Path | None = None, *, backend: str | None = None, resume: bool = False,
-                 force: bool = False, log=None, command_line=None):
+                 force: bool = False, log=None, command_line=None, before_create=None):
         self.cfg = config
         self.log = log or (lambda m: print(m, file=sys.stderr, flush=True))
         self.backend = backend or config.run.backend
@@ -234,6 +241,11 @@ class Simulation:
         self.every = config.output.timeseries_every
         self.resume, self.force = resume, force
         check_backend(self.backend)
+        if out is not None and before_create is not None:
+            before_create()  # every other check passed (the CLI moves an old run aside here)
+        if out is not None and not resume and RunDirectory(out).checkpoint_steps():  # checked before any write
+            raise RunDirRefused(out, "holds checkpoints of an earlier run; use --resume to continue, --force to "
+                                     "start over (dynfrac run), or choose a new run directory")
         self.rundir = RunDirectory.create(out, config, command_line, force=force) if out is not None else None
         self.hash = config_hash(config)
         # setup-specific time-series columns (e.g. the J-integral of the centred crack)
@@ -243,6 +255,7 @@ class Simulation:
 
             numba.set_num_threads(min(config.run.threads, numba.config.NUMBA_NUM_THREADS))
         self.state = None
+        self._eta = None  # the damping profile (nx,) the last steps ran with
         self.relax_report = None
         self.startup = None  # relaxation wall time and peak memory, when this session relaxed
         self.status = "running"
@@ -283,8 +296,9 @@ class Simulation:
         self.log(f"relaxation: {'converged' if rep.converged else 'NOT converged'} in {rep.iterations} Newton "
                  f"iterations to residual {rep.residual:.2e} ({_time.perf_counter() - t0:.1f} s)")
         x0 = float(state.extra.get("x0", 0.0))  # the setup chooses its frame: x of column 0
-        tip = locate_tip(state.phi, self.grid.spacing, x0, self.setup.y0)
-        state.extra.update({"x0": x0, "x_tip0": tip.x, "tip_t": [0.0], "tip_x": [tip.x], "x_tip": tip.x,
+        check_converged(rep, self.setup.relax_tol, self.setup.relax_max_iter)  # no run from a non-equilibrium start
+        tip = locate_tip(state.phi, self.grid.spacing, x0, self.setup.y0, anchor=crack_anchor(self.setup))
+        state.extra.update({"x0": x0, "x_tip0": tip.x, "events": [], "tip_t": [0.0], "tip_x": [tip.x], "x_tip": tip.x,
                             "y_tip": tip.y, "v": float("nan"), "v_max": 0.0, "wall": 0.0})
         return state, False
 
@@ -299,8 +313,13 @@ class Simulation:
     def _observe(self, state) -> dict:
         ex = state.extra
         h = self.grid.spacing
-        tip = locate_tip(state.phi, h, ex["x0"], self.setup.y0)
         t = state.step * self.dt
+        # the crack's own front (damage not connected to it is an event), with the jump guard
+        prev = {"t": ex["tip_t"][-1], "x": ex["x_tip"], "y": ex["y_tip"]} if ex.get("tip_t") else None
+        tip, new_events = track_tip(state.phi, h, ex["x0"], self.setup.y0, t, prev, ex.setdefault("events", []),
+                                    anchor=crack_anchor(self.setup), c_max=ENERGIES[self.params.energy].c_d)
+        for ev in new_events:
+            self.log(format_event(ev))
         tt = ex["tip_t"] + [t]
         xx = ex["tip_x"] + [tip.x]
         keep = [k for k, ti in enumerate(tt) if ti >= t - VELOCITY_WINDOW - 1e-9]
@@ -314,12 +333,19 @@ class Simulation:
         if np.isfinite(v) and t > TRANSIENT_TIME:  # skip the initial relaxation of the φ profile
             ex["v_max"] = max(ex.get("v_max", 0.0), v)
         en = discrete_energies(state, self.params, self.grid)
+        # the budget's external terms (dynfrac.diagnostics.budget): damping power by the trapezoid rule
+        p_damp = damping_power(state, self.params, h, self._eta) if self._eta is not None else 0.0
+        t_prev = ex.get("t_obs", t)
+        ex["damped"] = ex.get("damped", 0.0) - 0.5 * (ex.get("p_damp", p_damp) + p_damp) * (t - t_prev)
+        ex["p_damp"], ex["t_obs"] = p_damp, t
+        ex.setdefault("treadmill", 0.0)
         speed = float(np.sqrt(np.max(state.vx.astype(np.float64) ** 2 + state.vy.astype(np.float64) ** 2)))
         row = {"step": state.step, "t": t, "x_tip": tip.x, "y_tip": tip.y, "v": v,
                 "d_over_H": (tip.x - ex["x_tip0"]) / self.setup.height, "x_offset": ex["x0"],
                 "T": en["T"], "U": en["U"], "U_strain": en["U_strain"], "dissipated": state.dissipated,
                 "E_total": en["T"] + en["U"] + state.dissipated, "max_speed": speed,
-                "min_phi": float(state.phi.min())}
+                "min_phi": float(state.phi.min()), "damped": ex["damped"], "treadmill": ex["treadmill"],
+                "E_balance": en["T"] + en["U"] + state.dissipated + ex["damped"] + ex["treadmill"]}
         observe = getattr(self.setup, "observe", None)
         if observe is not None:  # setup-specific measurements, a pure function of (state, row)
             row.update(observe(state, row))
@@ -374,6 +400,10 @@ class Simulation:
         cfg = self.cfg
         state, resumed = self._initial()
         self.state = state
+        self._eta = self.setup.damping_profile(state.extra["x0"], state.extra["x_tip"])
+        if cfg.output.fields_every != "auto" or "fields_every" not in state.extra:
+            state.extra["fields_every"] = cfg.fields_interval()  # "auto" is fixed when the run starts
+        self.fields_every = float(state.extra["fields_every"])
         ts = fw = None
         if self.rundir is not None:
             for p in self.rundir.path.glob(f".*{TMP_SUFFIX}"):  # left by writes killed before their rename
@@ -385,14 +415,18 @@ class Simulation:
                 shutil.rmtree(self.rundir.fields, ignore_errors=True)
             if resumed:
                 truncate_timeseries(self.rundir.timeseries, state.step)
+                self._continue_columns(self.rundir.timeseries)
             ts = TimeseriesWriter(self.rundir.timeseries, self.columns)
-            if cfg.output.fields_every > 0:
-                fw = FieldWriter(self.rundir.fields, self.grid.shape, self.grid.spacing, self.dtype, y0=self.setup.y0)
+            if self.fields_every > 0:
+                fw = FieldWriter(self.rundir.fields, self.grid.shape, self.grid.spacing, self.dtype, y0=self.setup.y0,
+                                 attrs=self._fields_attrs())
                 if resumed:
                     fw.truncate_after(state.step)
+                    if fw.count and fw.steps()[-1] == state.step and not self._snapshot_due(state.step):
+                        fw.truncate_after(state.step - 1)  # the previous session's final snapshot: off schedule
             if not resumed:
                 row = self._observe(state)
-                ts.append(row)
+                ts.append(self._row(row))
                 if fw is not None:
                     fw.append(state, state.step * self.dt, state.step, state.extra["x0"])
                 self._checkpoint(state)
@@ -428,18 +462,17 @@ class Simulation:
                     self._check_health(state)  # non-finite values, before any diagnostic meets them
                     row = self._observe(state)
                     self._check_health(state, row)  # runaway
-                    if self.setup.treadmill_shift(state, row["x_tip"]):
-                        pass
+                    if self.setup.treadmill_shift(state, row["x_tip"], t=row["t"]):  # book the energy the shift exchanged
+                        after = discrete_energies(state, self.params, self.grid)
+                        state.extra["treadmill"] += row["T"] + row["U"] - after["T"] - after["U"]
                     stepper.damping = self.setup.damping_profile(state.extra["x0"], state.extra["x_tip"])
+                    self._eta = stepper.damping
                     self._maybe_kick(state, row)
                     state.extra["wall"] = wall_prev + (_time.perf_counter() - wall0)
                     if ts is not None:
                         self._faults.row(self.rundir.timeseries, row, self.columns)
-                        ts.append(row)
-                        fe = cfg.output.fields_every
-                        # a multiple of fields_every in (t − nΔt, t]; always so when fields_every ≤ nΔt (t/fe may overflow)
-                        if fw is not None and (fe <= n * self.dt or math.floor(row["t"] / fe + 1e-9)
-                                               > math.floor((row["t"] - n * self.dt) / fe + 1e-9)):
+                        ts.append(self._row(row))
+                        if fw is not None and self._snapshot_due(state.step, n):
                             fw.append(state, row["t"], state.step, state.extra["x0"])
                         if state.step % ck_every == 0 or _time.perf_counter() - last_ck_wall > cfg.output.checkpoint_wall_seconds:
                             self._checkpoint(state)
@@ -455,6 +488,11 @@ class Simulation:
             if self.status not in ("non-finite", "runaway") and self.rundir is not None:
                 state.extra["wall"] = wall_prev + wall
                 self._checkpoint(state)
+                if fw is not None and not (fw.count and fw.steps()[-1] == state.step):
+                    try:  # the final state, so that the figures (and fields.zarr) show the result
+                        fw.append(state, state.step * self.dt, state.step, state.extra["x0"])
+                    except OutputError as exc:  # the checkpoint above is what matters
+                        self.log(f"fields: final snapshot not written ({exc})")
             summary = self._summary(state, reason, wall, steps_done)
             if ts is not None:
                 ts.close()
@@ -471,6 +509,20 @@ class Simulation:
                         self.log(f"figures: not written ({exc})")
         return summary
 
+    def _continue_columns(self, path: Path) -> None:
+        """A run resumed from an older version keeps its time series' columns (a subset of today's)."""
+        if not path.is_file():
+            return
+        with open(path, newline="") as fh:
+            header = next(csv.reader(fh), None)
+        if header and header != self.columns and set(header) <= set(self.columns):
+            self.log(f"timeseries: continuing the run's own columns (without {sorted(set(self.columns) - set(header))})")
+            self.columns = list(header)
+
+    def _row(self, row: dict) -> dict:
+        """``row`` restricted to the time series' columns."""
+        return {k: row[k] for k in self.columns if k in row}
+
     def _maybe_kick(self, state, row) -> None:
         """Apply the configured one-off lateral kick at the first observation at or after its time."""
         if self.kick is None or not self.kick.due(row["t"], "kicked_at_step" in state.extra):
@@ -482,6 +534,22 @@ class Simulation:
         state.extra["kicked_at_step"] = state.step
         self.log(f"kick: v_y += {peak:.3g} c_s (σ = {self.kick.radius:g}ξ) at the tip "
                  f"(x = {row['x_tip']:.2f}ξ, y = {row['y_tip']:.3f}ξ), t = {row['t']:.2f}, step {state.step}")
+
+    def _snapshot_due(self, step: int, n: int | None = None) -> bool:
+        """Is a field snapshot scheduled at the tick of ``n`` steps ending at ``step``: a multiple of
+        the snapshot interval in (t − nΔt, t], always so when the interval is ≤ nΔt (t/interval may
+        overflow)? ``n`` None: the tick that ends at ``step`` (ticks end at multiples of
+        output.timeseries_every or at run.max_steps); step 0 is always due."""
+        if step == 0:
+            return True
+        n = (step % self.every or self.every) if n is None else n
+        fe, t = self.fields_every, step * self.dt
+        return fe <= n * self.dt or math.floor(t / fe + 1e-9) > math.floor((t - n * self.dt) / fe + 1e-9)
+
+    def _fields_attrs(self) -> dict:
+        """fields.zarr's root attributes: model parameters, configuration and hash, snapshot interval."""
+        return {"model": self.params.as_dict(), "config": self.cfg.to_toml(), "config_hash": self.hash,
+                "fields_every": self.fields_every, "dynfrac_version": __version__}
 
     def _stop_reason(self, state, wall0):
         cfg = self.cfg
@@ -529,28 +597,116 @@ class Simulation:
                 f"(stop_after_split = {limit:g})")
 
     # ------------------------------------------------------------------ progress / summary
+    def _time_step_line(self) -> str:
+        """Δt, how it was chosen, and the binding stability limit (one line, logged once per session)."""
+        rep = self.cfg.time_step_report()
+        k = rep["phi_substeps"]
+        how = (f"auto: {rep['auto_fraction']:g} × the {rep['chosen_by'].replace('_', '-')} limit"
+               if rep["rule"] == "auto" else "given")
+        binding = rep["binding"].replace("_", "-") + (f" ({k} φ sub-steps)" if rep["binding"] == "diffusion" and k > 1
+                                                     else "")
+        return (f"time step: Δt = {rep['dt']:.4g} ξ/c_s ({how}), {k} φ sub-step{'s' if k != 1 else ''}; binding "
+                f"stability limit: {binding}, Δt_max = {rep['dt_max']:.4g}, Δt = {rep['fraction_of_limit']:.0%} of it "
+                f"(limits: elastic {rep['elastic']:.4g}, light-mass {rep['light_mass']:.4g}, diffusion "
+                f"{rep['diffusion']:.4g} per φ sub-step)")
+
     def _progress(self, state):
+        self.log(self._time_step_line())
         if not self.cfg.run.progress:
             return None
+        from collections import deque
+
         from tqdm import tqdm
 
-        total = self.cfg.run.max_distance
-        bar = tqdm(total=total, unit="H", bar_format="{l_bar}{bar}| d/H {n:.3f}/{total:.2f} [{elapsed}<{remaining}{postfix}]",
-                   file=sys.stderr, dynamic_ncols=True, mininterval=0.5)
+        # the bar shows the fraction done of the stop rule expected to end the run first (see _time_left)
+        bar = tqdm(total=1.0, bar_format="{percentage:3.0f}%|{bar}| {desc}", file=sys.stderr,
+                   dynamic_ncols=True, mininterval=0.5)
+        self._prog_wall0 = _time.perf_counter()
         d = (state.extra["x_tip"] - state.extra["x_tip0"]) / self.setup.height
-        bar.n = max(0.0, min(d, total))
+        self._prog_d0 = d if np.isfinite(d) else 0.0
+        # (wall, step, d/H) after each tick; rates come from ticks only (the first one includes the JIT compile)
+        self._prog_samples = deque(maxlen=256)
         return bar
+
+    #: wall seconds of recent ticks the progress rates are measured over
+    PROGRESS_RATE_WINDOW = 30.0
+
+    def _time_left(self, step: int, t: float, d: float, now: float, tick_rate: float = float("nan")):
+        """For each stop rule in force, (name, fraction done, wall seconds left at the recent rate, text),
+        and the recent steps/s. The rates are measured over the ticks of the last PROGRESS_RATE_WINDOW wall
+        seconds (``tick_rate``, the steps/s of the latest tick, until two ticks are in); the binding rule —
+        the one that ends the run first — is the one with the fewest seconds left."""
+        run = self.cfg.run
+        ticks = list(self._prog_samples)
+        samples = [x for x in ticks if now - x[0] <= self.PROGRESS_RATE_WINDOW]
+        if len(samples) < 2:  # slow ticks: the last two
+            samples = ticks[-2:]
+        if len(samples) >= 2 and samples[-1][0] > samples[0][0]:
+            span = samples[-1][0] - samples[0][0]
+            steps_rate = (samples[-1][1] - samples[0][1]) / span
+            dist_rate = (samples[-1][2] - samples[0][2]) / span
+        else:
+            steps_rate, dist_rate = tick_rate, float("nan")
+
+        def left(remaining, rate):
+            if remaining <= 0:
+                return 0.0
+            return remaining / rate if np.isfinite(rate) and rate > 0 else float("inf")
+
+        rules = [("distance", min(1.0, max(0.0, d / run.max_distance)) if run.max_distance > 0 else 1.0,
+                  left(run.max_distance - d, dist_rate), f"d/H {d:.3f}/{run.max_distance:g}")]
+        if run.max_steps is not None:
+            rules.append(("max_steps", min(1.0, step / run.max_steps) if run.max_steps > 0 else 1.0,
+                          left(run.max_steps - step, steps_rate), f"step {step}/{run.max_steps}"))
+        if run.max_time is not None:
+            rules.append(("max_time", min(1.0, t / run.max_time) if run.max_time > 0 else 1.0,
+                          left(run.max_time - t, steps_rate * self.dt), f"t {t:.4g}/{run.max_time:g}"))
+        if run.wall_clock_limit is not None:
+            used = now - self._prog_wall0
+            rules.append(("wall_clock_limit", min(1.0, used / run.wall_clock_limit) if run.wall_clock_limit > 0
+                          else 1.0, max(0.0, run.wall_clock_limit - used),
+                          f"wall {used:.0f}/{run.wall_clock_limit:g} s"))
+        return rules, steps_rate
+
+    @staticmethod
+    def _fmt_seconds(sec: float) -> str:
+        if not np.isfinite(sec):
+            return "?"
+        sec = int(round(sec))
+        h, rem = divmod(sec, 3600)
+        m, s_ = divmod(rem, 60)
+        return f"{h}:{m:02d}:{s_:02d}" if h else f"{m:02d}:{s_:02d}"
 
     def _update_progress(self, bar, row, n, dt_wall):
         if bar is None:
             return
-        d = row["d_over_H"]
-        bar.n = max(0.0, min(d, bar.total)) if np.isfinite(d) else bar.n
-        rate = n / dt_wall if dt_wall > 0 else float("nan")
-        bar.set_postfix_str(f"t={row['t']:.1f} v/c_s={row['v']:.3f} y_tip={row['y_tip']:+.2f} {rate:,.0f} steps/s "
-                            f"dt={self.dt:.3g}×{self.cfg.time.phi_substeps}φ ({self._binding})",
-                            refresh=False)
+        now = _time.perf_counter()
+        d = row["d_over_H"] if np.isfinite(row["d_over_H"]) else (
+            self._prog_samples[-1][2] if self._prog_samples else self._prog_d0)
+        self._prog_samples.append((now, row["step"], d))
+        rules, steps_rate = self._time_left(row["step"], row["t"], d, now, n / dt_wall if dt_wall > 0 else float("nan"))
+        name, frac, secs, text = min(rules, key=lambda r: (r[2], -r[1]))
+        if not np.isfinite(secs):  # no rule can be predicted yet (e.g. the crack has not started): the distance
+            name, frac, secs, text = rules[0]
+        bar.n = frac
+        others = "" if name == "distance" else f" d/H={d:.3f}"
+        v = f"{row['v']:.3f}" if np.isfinite(row["v"]) else "–"
+        rate = f"{steps_rate:,.0f}" if np.isfinite(steps_rate) else "?"
+        bar.set_description_str(f"{text} [{self._fmt_seconds(now - self._prog_wall0)}<{self._fmt_seconds(secs)} "
+                                 f"by {name}]{others} t={row['t']:.1f} v/c_s={v} y_tip={row['y_tip']:+.2f} "
+                                 f"{rate} steps/s", refresh=False)
         bar.refresh()
+
+    def _wave_speeds(self) -> dict:
+        """c_s, c_R (and c_d) of the prestretched far field (dynfrac.model.waves), for summary.json."""
+        from .model.waves import far_field_speeds
+
+        try:
+            sp = far_field_speeds(self.params.energy, float(getattr(self.setup, "strain", 0.0)), self.params.j_min)
+        except (ValueError, ArithmeticError):  # noqa: BLE001 - a speed that cannot be computed is null
+            return {"c_s_prestretched": None, "c_R_prestretched": None, "wave_speeds": None}
+        return {"c_s_prestretched": sp["c_s_prestretched"], "c_R_prestretched": sp["c_R_prestretched"],
+                "wave_speeds": sp}
 
     def _summary(self, state, reason, wall, steps_done) -> dict:
         ex = state.extra
@@ -569,11 +725,15 @@ class Simulation:
             "setup": self.setup.describe(),
             "model": self.params.as_dict(),
             "relaxation": self.relax_report,
+            **self._wave_speeds(),
+            "events": list(ex.get("events", [])),
+            "treadmill_capped": ex.get("treadmill_capped", 0),
             "time_step": self.cfg.time_step_report(),
             "startup": self.startup,
             "backend": self.backend,
             "dtype": str(self.dtype),
             "config_hash": self.hash,
+            "fields_every": getattr(self, "fields_every", None),
             "version": __version__,
             "wall_seconds_this_session": wall,
             "wall_seconds_total": ex.get("wall"),

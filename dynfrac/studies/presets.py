@@ -107,8 +107,17 @@ def _category(row) -> str:
     return "_pending"
 
 
+#: what a reader calls a configuration key (legends, axis labels); unknown keys fall back to the key name
+HUMAN_NAMES = {
+    "loading.w_over_gamma0": "W/Γ0", "loading.delta_y": "δ_y/ξ", "model.g_delta": "g_δ", "model.beta": "β",
+    "model.e_c": "e_c/μ", "model.gamma0": "Γ0/μξ", "model.energy": "energy", "model.degradation": "degradation",
+    "model.kinetic": "kinetic f", "grid.height": "H/ξ", "grid.width": "W/ξ", "grid.spacing": "Δ/ξ",
+    "time.dt": "Δt", "run.dtype": "precision", "setup.noise": "noise/ξ", "damping.eta": "η",
+}
+
+
 def _short(key: str) -> str:
-    return key.split(".", 1)[-1]
+    return HUMAN_NAMES.get(key, key.split(".", 1)[-1])
 
 
 def _pick(keys, *candidates):
@@ -182,17 +191,25 @@ def plot_phase_diagram(ds, out_png) -> Path:
     rest = [k for k in keys if k not in (x, y)]
     groups = _groups(df, rest, ds)
     fig, axs = plt.subplots(1, len(groups), figsize=(5.2 * len(groups), 4.4), squeeze=False)
+    ylab = r"$\mathcal{W}/\Gamma_0$" if y == "loading.w_over_gamma0" else _short(y)
     for ax, (label, sub) in zip(axs[0], groups):
         cats = set()
-        xs = sub[x] if x is not None else np.zeros(len(sub))
+        if x is None:  # a one-axis sweep: the load along x, the top speed reached along y (paper Fig. 1f style)
+            xs, ys = np.asarray(sub[y], dtype=float), np.asarray(sub.get("v_max", np.full(len(sub), np.nan)), dtype=float)
+            ax.plot(xs[np.argsort(xs)], ys[np.argsort(xs)], "-", color="0.6", lw=0.8, zorder=1)
+        else:
+            xs, ys = np.asarray(sub[x]), np.asarray(sub[y])
         for cat, (marker, colour, _) in STATE_STYLE.items():
             m = np.array([_category(r) == cat for r in sub.to_dict("records")], dtype=bool)
             if m.any():
                 cats.add(cat)
-                _scatter(ax, np.asarray(xs)[m], np.asarray(sub[y])[m], marker, colour, "k", s=60, linewidths=0.5,
-                         zorder=3)
-        ax.set_xlabel(r"$\Gamma_0/\mu\xi$" if x == "model.gamma0" else (_short(x) if x else ""))
-        ax.set_ylabel(r"$\mathcal{W}/\Gamma_0$" if y == "loading.w_over_gamma0" else _short(y))
+                _scatter(ax, xs[m], ys[m], marker, colour, "k", s=60, linewidths=0.5, zorder=3)
+        if x is None:
+            ax.set_xlabel(ylab)
+            ax.set_ylabel(r"$v_{max}/c_s$ reached (marker: the crack's state)")
+        else:
+            ax.set_xlabel(r"$\Gamma_0/\mu\xi$" if x == "model.gamma0" else _short(x))
+            ax.set_ylabel(ylab)
         ax.set_title(label or ds.attrs.get("name", "phase diagram"), fontsize=10)
         ax.grid(alpha=0.3)
         _legend_states(ax, cats)
@@ -300,6 +317,9 @@ def plot_amplitude_load(ds, out_png) -> Path:
                      alpha=1.0 if np.isfinite(ai) else 0.4)
     ax.set_xlabel(r"$\mathcal{W}/\Gamma_0$" if x == "loading.w_over_gamma0" else _short(x))
     ax.set_ylabel(r"$A/\xi$")
+    if not np.isfinite(df["amplitude"].to_numpy(dtype=float)).any():
+        ax.text(0.5, 0.6, "no point oscillated: no amplitude was measured;\nmarkers drawn at A = 0 show each point's state",
+                transform=ax.transAxes, ha="center", va="center", fontsize=9, color="0.3")
     ax.set_title(ds.attrs.get("name", "amplitude vs load"), fontsize=10)
     ax.grid(alpha=0.3)
     _legend_states(ax, cats)

@@ -1,0 +1,264 @@
+"""Issue 12: measure the tip path of every oscillation-study run, without an amplitude threshold.
+
+Usage:  .venv/bin/python validation/oscillation/analyze.py RUN [RUN ...]
+Writes validation/oscillation/results.json (one entry per run: the fields issue 12 asks for plus the
+measurements below) and the figures named in README.md.
+
+Per run, from timeseries.csv (tip x, y every 25 steps) and summary.json:
+- v(t): Savitzky–Golay derivative of x_tip(t) over a centred 4ξ/c_s window (cubic); v against d/H.
+- δy(x): y_tip resampled at 0.1ξ of lab-frame travel, minus its running median over 60ξ (removes the
+  tip's row offset, ±Δ/2, and drifts longer than any oscillation the paper reports).
+- band: δy band-passed to wavelengths 5–40ξ (FFT mask); its envelope |hilbert(band)|; the envelope's
+  median over 20ξ windows is the amplitude A(x) — no threshold, so A → 0 is measurable down to
+  the floor, which is estimated from the same path: the RMS of δy at wavelengths 0.5–2ξ (the tip
+  measurement's own noise) scaled to the 5–40ξ band's width.
+- growth: the slope of log A(x) over the last half of the travel (per ξ); the strongest wavelength of
+  the band over the last 40 % of the travel.
+- kick runs (setup.kick_time set): the response δy(x) after the kick fitted to a damped sinusoid
+  A0 exp(σ s) sin(2π s/λ + ψ) + c, s = x − x_kick, over the 3–150ξ after the kick: σ < 0 decays.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import curve_fit
+from scipy.signal import hilbert, savgol_filter
+
+HERE = Path(__file__).resolve().parent
+DX = 0.1          # ξ, resampling of the path
+MEDIAN_SPAN = 60.0
+BAND = (5.0, 40.0)
+NOISE_BAND = (0.5, 2.0)
+V_WINDOW = 4.0    # ξ/c_s
+
+
+def _cfg(run: Path) -> dict:
+    return tomllib.loads((run / "config.toml").read_text())
+
+
+def _get(cfg: dict, sec: str, key: str, default=None):
+    return cfg.get(sec, {}).get(key, default)
+
+
+def _running_median(y: np.ndarray, n: int) -> np.ndarray:
+    from scipy.ndimage import median_filter
+
+    return median_filter(y, size=max(3, n | 1), mode="nearest")
+
+
+def _bandpass(y: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    k = np.fft.rfftfreq(y.size, d=DX)
+    Y = np.fft.rfft(y - y.mean())
+    Y[(k < 1.0 / hi) | (k > 1.0 / lo)] = 0.0
+    return np.fft.irfft(Y, n=y.size)
+
+
+def _damped(s, a, sig, lam, psi, c):
+    return a * np.exp(sig * s) * np.sin(2 * np.pi * s / lam + psi) + c
+
+
+def measure(run: Path) -> dict:
+    from dynfrac.io import read_timeseries
+
+    summ = json.loads((run / "summary.json").read_text())
+    cfg = _cfg(run)
+    ts = read_timeseries(run / "timeseries.csv")
+    t, x, y = (np.asarray(ts[k], float) for k in ("t", "x_tip", "y_tip"))
+    ok = np.isfinite(x) & np.isfinite(y)
+    t, x, y = t[ok], x[ok], y[ok]
+    H = float(_get(cfg, "grid", "height", 40.0))
+    W = float(_get(cfg, "grid", "width", 80.0))
+    dts = float(np.median(np.diff(t)))
+    nwin = max(5, int(round(V_WINDOW / dts)) | 1)
+    v = savgol_filter(x, nwin, 3, deriv=1, delta=dts, mode="interp")
+    d = (x - x[0]) / H
+    # the path in lab-frame travel (x is monotone up to the stick-slip; keep the running maximum)
+    keep = np.concatenate([[True], np.diff(np.maximum.accumulate(x)) > 0])
+    xs = np.arange(x[keep][0] + 20.0, x[keep][-1], DX)  # the seed's first 20ξ (settling) left out
+    ys = np.interp(xs, x[keep], y[keep])
+    dy = ys - _running_median(ys, int(MEDIAN_SPAN / DX))
+    band = _bandpass(dy, *BAND)
+    env = np.abs(hilbert(band))
+    noise = _bandpass(dy, *NOISE_BAND)
+    k_all = 1.0 / np.array(BAND[::-1])
+    k_noise = 1.0 / np.array(NOISE_BAND[::-1])
+    floor = float(np.sqrt(np.mean(noise ** 2)) * np.sqrt((k_all[1] - k_all[0]) / (k_noise[1] - k_noise[0])))
+    nw = int(20.0 / DX)
+    centres, amps = [], []
+    for a in range(0, env.size - nw + 1, nw):
+        centres.append(float(xs[a + nw // 2]))
+        amps.append(float(np.median(env[a:a + nw])))
+    centres, amps = np.array(centres), np.array(amps)
+    growth = None
+    if centres.size >= 6:
+        half = centres >= centres[0] + 0.5 * (centres[-1] - centres[0])
+        growth = float(np.polyfit(centres[half], np.log(np.maximum(amps[half], 1e-12)), 1)[0])
+    late = xs >= xs[0] + 0.6 * (xs[-1] - xs[0])
+    seg = band[late] * np.hanning(late.sum())
+    spec = np.abs(np.fft.rfft(seg)) * 2.0 / np.hanning(late.sum()).sum()
+    kk = np.fft.rfftfreq(seg.size, d=DX)
+    j = int(np.argmax(spec))
+    lam_spec = float(1.0 / kk[j]) if kk[j] > 0 else None
+    amp_late = float(np.median(amps[centres >= xs[late][0]])) if amps.size else None
+
+    # kick response
+    kick = None
+    kt = _get(cfg, "setup", "kick_time")
+    if kt is not None and kt <= t[-1]:
+        xk = float(np.interp(kt, t, x))
+        s_all = xs - xk
+        m = (s_all >= 3.0) & (s_all <= 150.0)
+        if m.sum() > 200:
+            yk = dy[m] - np.median(dy[m])
+            s = s_all[m]
+            best = None
+            for lam0 in (8.0, 13.0, 20.0, 30.0, 50.0):
+                for sig0 in (-0.05, -0.01, 0.0):
+                    try:
+                        p, cov = curve_fit(_damped, s, yk, p0=[np.max(np.abs(yk)), sig0, lam0, 0.0, 0.0], maxfev=20000)
+                    except Exception:
+                        continue
+                    r = float(np.sqrt(np.mean((_damped(s, *p) - yk) ** 2)))
+                    if p[2] > 0 and (best is None or r < best[0]):
+                        best = (r, p)
+            if best is not None:
+                r, p = best
+                kick = {"t_kick": float(kt), "x_kick": xk, "amplitude_kick": float(_get(cfg, "setup", "kick_amplitude", 0.01)),
+                        "A0": float(abs(p[0])), "sigma_per_xi": float(p[1]), "wavelength": float(p[2]),
+                        "fit_rms": r, "response_max_abs": float(np.max(np.abs(yk))),
+                        "decay_length": float(-1.0 / p[1]) if p[1] < 0 else None}
+    from dynfrac.analysis import analyze_run
+
+    try:
+        state = analyze_run(run, figures=False)["analysis"].get("state")
+    except Exception as exc:  # a half-written run must not stop the table
+        state = f"unanalysed ({exc})"
+    # the state label needs a size: a tenth of a grid spacing (below it the φ = ½ contour's sub-grid motion,
+    # not a path), a growing or steady envelope and a spectral line standing 3× above the band's median
+    line = spec.size > 0 and spec[j] > 3.0 * np.median(spec[(kk >= 1 / BAND[1]) & (kk <= 1 / BAND[0])])
+    oscill = (growth is not None and growth >= 0 and amp_late is not None and line
+              and amp_late > 0.1 * float(_get(cfg, "grid", "spacing", 0.2)))
+    if state == "straight" and oscill:
+        state = "oscillating"
+    return {
+        "run": run.name, "energy": _get(cfg, "model", "energy", "neo-hookean"),
+        "degradation": _get(cfg, "model", "degradation", "kkl"), "height": H, "width": W,
+        "w_over_gamma0": _get(cfg, "loading", "w_over_gamma0"), "g_delta": summ["model"]["g_delta"],
+        "noise": _get(cfg, "setup", "noise", 1e-6),
+        "dt": summ["time_step"]["dt"], "phi_substeps": summ["time_step"]["phi_substeps"],
+        "state": state, "status": summ["status"], "reason": summ["reason"],
+        "d_over_H": float(d[-1]), "travel": float(x[-1] - x[0]), "t": float(t[-1]),
+        "v_end": float(np.mean(v[-nwin:])), "v_max": float(np.max(v[t > 20.0])) if (t > 20).any() else None,
+        "wavelength": lam_spec if oscill else None, "amplitude": amp_late if oscill else None,
+        "v_c": None, "path_wavelength_late": lam_spec, "path_amplitude_late": amp_late,
+        "path_noise_floor": floor, "path_growth_per_xi": growth, "kick": kick,
+        "wall_s": summ.get("wall_seconds_total"),
+        "_series": dict(t=t, x=x, y=y, v=v, d=d, xs=xs, dy=dy, band=band, centres=centres, amps=amps,
+                        kk=kk, spec=spec),
+    }
+
+
+def label(r: dict, keys=("height", "w_over_gamma0", "g_delta")) -> str:
+    names = {"height": "H = {:g}ξ", "w_over_gamma0": "W/Γ0 = {:g}", "g_delta": "g_δ = {:g}", "noise": "noise {:g}ξ"}
+    out = [names[k].format(r[k]) for k in keys if r.get(k) is not None]
+    if r.get("kick"):
+        out.append("kicked")
+    return ", ".join(out)
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def figure_overview(results: list[dict], path: Path, title: str, keys) -> None:
+    plt = _plt()
+    fig, axes = plt.subplots(4, 1, figsize=(9.0, 12.0))
+    for n, r in enumerate(results):
+        S, lab, c = r["_series"], label(r, keys), f"C{n}"
+        axes[0].plot(S["d"], S["v"], lw=1.0, color=c, label=lab)
+        axes[1].plot(S["xs"], S["dy"], lw=0.6, color=c, label=lab)
+        axes[2].semilogy(S["centres"], np.maximum(S["amps"], 1e-7), "o-", ms=2.5, lw=0.8, color=c, label=lab)
+        axes[2].axhline(max(r["path_noise_floor"], 1e-7), color=c, ls=":", lw=0.8)
+        axes[3].loglog(1.0 / np.maximum(S["kk"][1:], 1e-9), np.maximum(S["spec"][1:], 1e-9), lw=1.0, color=c, label=lab)
+    axes[0].axhline(0.9325, color="0.5", ls=":", lw=1.0, label="linear $c_R$ = 0.9325 $c_s$")
+    axes[0].axhline(0.92, color="0.3", ls="--", lw=0.8, label="paper $v_c$ ≈ 0.92 $c_s$")
+    axes[0].set(xlabel="d / H (crack travel over strip height)", ylabel="v / $c_s$  (4ξ/$c_s$ centred S–G)",
+                ylim=(0.5, 1.0), title=title)
+    axes[0].legend(fontsize=7, loc="lower right")
+    axes[1].set(xlabel="$x_{tip}$, lab frame (ξ)", ylabel="δy (ξ): $y_{tip}$ − 60ξ running median")
+    axes[1].legend(fontsize=7)
+    axes[2].set(xlabel="$x_{tip}$, lab frame (ξ)",
+                ylabel="A(x): envelope of the 5–40ξ band (ξ)",
+                title="dotted: each run's noise floor, estimated from the path's 0.5–2ξ band", )
+    axes[2].title.set_fontsize(9)
+    axes[2].legend(fontsize=7)
+    axes[3].axvline(13.0, color="0.4", ls="--", lw=0.8, label="paper λ ≈ 13ξ (ℓ = 0)")
+    axes[3].set(xlim=(5, 40), xlabel="wavelength of δy (ξ), last 40 % of the travel", ylabel="amplitude (ξ)")
+    axes[3].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def figure_kicks(results: list[dict], path: Path) -> None:
+    plt = _plt()
+    ks = [r for r in results if r.get("kick")]
+    if not ks:
+        return
+    fig, axes = plt.subplots(len(ks), 1, figsize=(9.0, 3.2 * len(ks)), squeeze=False)
+    for ax, r in zip(axes[:, 0], ks):
+        S, K = r["_series"], r["kick"]
+        s = S["xs"] - K["x_kick"]
+        m = (s > -30) & (s < 200)
+        ax.plot(s[m], S["dy"][m], lw=0.7, color="C0", label="δy (tip path)")
+        f = (s >= 3) & (s <= 150)
+        env = K["A0"] * np.exp(K["sigma_per_xi"] * s[f])
+        ax.plot(s[f], env, "k--", lw=0.8, label=f"fit envelope: σ = {K['sigma_per_xi']:.3g}/ξ, λ = {K['wavelength']:.1f}ξ")
+        ax.plot(s[f], -env, "k--", lw=0.8)
+        ax.axvline(0, color="r", lw=0.8, label=f"kick, v_y ≤ {K['amplitude_kick']:g} $c_s$")
+        ax.set(xlabel="distance after the kick (ξ)", ylabel="δy (ξ)", title=label(r))
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def main(argv) -> int:
+    runs = [Path(a) for a in argv]
+    results = [measure(r) for r in runs if (r / "summary.json").exists()]
+    h200 = [r for r in results if r["height"] == 200 and r["energy"] == "linear"]
+    ell0_scan = sorted([r for r in results if r["energy"] == "linear" and not r.get("kick") and r["noise"] <= 1e-6
+                        and r["w_over_gamma0"] == 1.16],
+                       key=lambda r: (r["g_delta"], r["height"]))
+    kkl = sorted([r for r in results if r["energy"] != "linear"], key=lambda r: r["height"])
+    if h200:
+        figure_overview(h200, HERE / "h200_ell0.png", "ℓ = 0 (linear), modified degradation, W = H = 200ξ, β = 0.28",
+                        ("w_over_gamma0", "g_delta", "noise"))
+    if ell0_scan:
+        figure_overview(ell0_scan, HERE / "size_scan_ell0.png", "ℓ = 0, modified, W/Γ0 = 1.16, W = H: the size scan",
+                        ("height", "g_delta"))
+    if kkl:
+        figure_overview(kkl, HERE / "size_scan_kkl.png", "KKL neo-Hookean, W/Γ0 = 2.5, W = 2H: the size scan",
+                        ("height", "g_delta"))
+    figure_kicks(results, HERE / "kick_response.png")
+    clean = [{k: v for k, v in r.items() if k != "_series"} for r in results]
+    (HERE / "results.json").write_text(json.dumps(clean, indent=1))
+    for r in clean:
+        print(f"{r['run']:34s} H={r['height']:5.0f} W/G0={r['w_over_gamma0']} gd={r['g_delta']:g} {r['state']:12s} "
+              f"d/H={r['d_over_H']:.2f} v_end={r['v_end']:.3f} A_late={r['path_amplitude_late']:.2e} "
+              f"floor={r['path_noise_floor']:.1e} growth={r['path_growth_per_xi']} lam={r['path_wavelength_late']} "
+              f"kick={json.dumps(r['kick'])}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
