@@ -8,7 +8,13 @@ Layout (Zarr format 2, written with zarr-python 3, consolidated metadata):
   lab-frame abscissa of column i in snapshot k is ``x[i] + x_offset[k]`` (the
   treadmill shifts the frame; :func:`open_fields` adds it as ``x_lab``);
 - ``x`` (x) = i·spacing and ``y`` (y) = y0 + j·spacing, ξ (node (j, i) of the grid,
-  y measured from the bottom row).
+  y measured from the bottom row);
+- root attributes: ``spacing``, ``dynfrac_snapshots`` (the committed count) and, for a
+  run's store, ``model`` (the model parameters, as summary.json's), ``config`` (the
+  resolved configuration, TOML text), ``config_hash``, ``fields_every`` (the snapshot
+  interval in ξ/c_s, "auto" resolved) and ``dynfrac_version``. The last snapshot of a
+  finished, stopped or interrupted run is its final state (written at the end of the run
+  even when off the ``fields_every`` schedule).
 
 Crash safety. A snapshot is written as: grow every time array by one and
 write its data (each chunk/metadata file is replaced atomically by zarr's
@@ -48,6 +54,9 @@ _ATTRS = {
     "y": {"long_name": "y of grid row (y0 + j·spacing; 0 on the strip's centre line)", "units": "xi"},
 }
 _T_CHUNK = 4096
+#: root attributes the run adds at creation (``FieldWriter(attrs=...)``): the model parameters, the
+#: configuration (resolved TOML) and its hash, the snapshot interval, the code version
+_META = ("model", "config", "config_hash", "fields_every", "dynfrac_version")
 
 
 def _zarr():
@@ -64,8 +73,9 @@ class FieldWriter:
     """
 
     def __init__(self, path: str | Path, grid_shape: tuple[int, int], spacing: float, dtype=np.float64,
-                 y0: float = 0.0):
+                 y0: float = 0.0, attrs: dict | None = None):
         self.path = Path(path)
+        self.attrs = dict(attrs or {})  # extra root attributes written at creation (JSON values)
         self.shape = (int(grid_shape[0]), int(grid_shape[1]))
         self.spacing = float(spacing)
         self.y0 = float(y0)  # y of row 0 (the strip puts y = 0 on its centre row)
@@ -99,7 +109,7 @@ class FieldWriter:
             a = g.create_array(name, shape=(n,), chunks=(n,), dtype=np.float64, fill_value=np.nan,
                                attributes={"_ARRAY_DIMENSIONS": [name], **_ATTRS[name]})
             a[:] = np.arange(n, dtype=np.float64) * self.spacing + (self.y0 if name == "y" else 0.0)
-        g.attrs.update({_COUNT: 0, "dynfrac_format": _FORMAT, "spacing": self.spacing,
+        g.attrs.update({**self.attrs, _COUNT: 0, "dynfrac_format": _FORMAT, "spacing": self.spacing,
                         "title": "dynfrac field snapshots"})
         self._group = g
         self._n = 0
@@ -111,7 +121,7 @@ class FieldWriter:
             g = zarr.open_group(str(self.path), mode="a", use_consolidated=False)
             if _COUNT not in g.attrs:
                 ours = {*SNAPSHOT_FIELDS, *_TIME_1D, "x", "y"}
-                if set(g.keys()) <= ours and not set(g.attrs) - {"dynfrac_format", "spacing", "title"}:
+                if set(g.keys()) <= ours and not set(g.attrs) - {"dynfrac_format", "spacing", "title", *_META}:
                     # our own creation was interrupted: no snapshot was ever committed
                     self._create()
                     return

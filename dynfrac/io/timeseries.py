@@ -3,8 +3,9 @@
 Header = the column names. Floats are written with ``format(x, '.17g')``, so
 reading them back gives the identical binary value (resumed runs can be
 compared bit for bit); integers as integers; booleans as 1/0; None or a
-missing column as an empty field (read back as NaN); strings as CSV-quoted
-text. Each ``append`` flushes and fsyncs (every ``fsync_every`` rows), so a
+missing column as an empty field (read back as NaN); a NaN float too (e.g. the
+tip speed ``v`` before its 1 ξ/c_s window is full: no speed was measured there); strings
+as CSV-quoted text. Each ``append`` flushes and fsyncs (every ``fsync_every`` rows), so a
 killed run loses at most the row being written; a partial last line is
 dropped when the file is reopened or truncated.
 """
@@ -33,7 +34,7 @@ def format_value(x: Any) -> str:
     if isinstance(x, (int, np.integer)):
         return str(int(x))
     if isinstance(x, (float, np.floating)):
-        return format(float(x), ".17g")
+        return "" if x != x else format(float(x), ".17g")  # NaN: an empty field
     if isinstance(x, np.ndarray) and x.ndim == 0:
         return format_value(x.item())
     if isinstance(x, str):

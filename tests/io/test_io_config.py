@@ -46,7 +46,13 @@ def test_defaults_are_the_documented_small_strip():
     assert c.time.dt == pytest.approx(6.756e-3, rel=1e-3) and c.time.phi_substeps == 3 and c.time.dt / 3 <= 2.5e-3
     assert c.setup.kind == "strip" and c.setup.crack_length == 40.0 and c.setup.treadmill is True
     assert c.run.backend == "cpu" and c.run.dtype == "float64" and c.run.max_steps is None
-    assert c.output.fields_every == 200.0 and c.output.keep_checkpoints == 2
+    assert c.output.fields_every == "auto" and c.output.keep_checkpoints == 2
+    # "auto": the expected run (1.5 H at 0.8 c_s = 75 ξ/c_s) / 20, two significant digits
+    assert c.expected_run_time() == pytest.approx(75.0) and c.fields_interval() == 3.8
+    assert load_config(None, ["run.max_time=40.0"]).fields_interval() == 2.0
+    assert load_config(None, ["run.max_time=1e-3"]).fields_interval() == pytest.approx(100 * c.time.dt)  # ≥ a tick
+    assert load_config(None, ["output.fields_every=7"]).fields_interval() == 7.0
+    assert config_hash(load_config(None, ["run.max_time=40.0"])) == config_hash(c)  # extendable: "auto" is hashed
     p = c.model_params()
     assert math.isclose(p.Gamma0, 0.2866, rel_tol=1e-3)
     p.check_time_step(c.time.dt, c.grid.spacing, phi_substeps=c.time.phi_substeps)  # must not raise
