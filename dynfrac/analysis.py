@@ -22,13 +22,24 @@ Contents of ``"analysis"``:
 - ``path``: the tip path y_tip(x_tip) from the time series
   (``diagnostics.oscillation.analyze_path``; for the centred crack the
   right-hand tip): oscillating, λ (wavelength), A (amplitude), onset_x,
-  n_cycles, noise, threshold, x_range, and v_c = the speed when the tip first
-  reaches onset_x (``onset_velocity``, averaged over 1 ξ/c_s); v_split = the speed when it was
+  n_cycles, noise, threshold, x_range, the envelope's noise_floor, amplitude_saturated, growth_rate and
+  onset_x_envelope (where the amplitude starts to grow exponentially; no amplitude threshold), and v_c = the
+  smoothed speed when the tip first reaches onset_x_envelope (else onset_x; ``onset_velocity``, averaged over
+  1 ξ/c_s), v_c_cycles that at onset_x; v_split = the speed when it was
   ``SPLIT_LEAD`` (5 ξ) short of the split point — the fork of the φ = ½ contours lies ~3 ξ past where
   the tip starts to deviate and decelerate — and v_fork = the speed at the fork (both null without a split). When the snapshot
   shows a split, the path is analysed up to the split point (the parent path).
-- ``tip``: tip (x, y) located in the snapshot; ``rows``, t_end, x_tip_end, v_max (after the first
-  ``simulation.TRANSIENT_TIME``, as the run's own v_max), d_over_H_end.
+- ``tip``: tip (x, y) of the snapshot — the front of the crack's own φ < ½ region
+  (``diagnostics.tip.locate_tip`` with the setup's ``crack_anchor``; damage not connected to the crack is not it).
+- ``tip_series``: rows, t_end, x_tip_end, v_end and v_max (after the first ``simulation.TRANSIENT_TIME``) from
+  the centred Savitzky–Golay speed (``speed_window``, default ``diagnostics.tip.SAVGOL_WINDOW`` ξ/c_s);
+  v_max_trailing / v_end_trailing: the run's own trailing 1 ξ/c_s slope (which shows the stick–slip spikes),
+  d_over_H_end.
+- ``speeds``: ``diagnostics.tip.speed_report``: the smoothed v_max, v_mean, v_end; ``stick_slip`` (period and
+  amplitude of x(t) − smooth, the lattice period Δ/v̄, the sampling's Nyquist period); c_s_prestretched,
+  c_R_prestretched, c_d_prestretched of the far field (``model.waves``) and, for c_R and c_s, the longest
+  stretch of smoothed speed above them (``above``). ``warnings``: one line per sustained excess (longer than
+  one smoothing window).
 - ``split``: ``diagnostics.branches.split_info`` of the snapshot (for the
   centred crack: of its right half, x ≥ x_centre): split, n_branches, split_x,
   split_y, half_angle, angles, symmetric, branch tips.
@@ -85,7 +96,7 @@ from .diagnostics.gamma import bin_by_speed, tip_speed
 from .diagnostics.jintegral import gamma_from_dissipation
 from .diagnostics.oscillation import analyze_path, onset_velocity
 from .diagnostics.state import classify
-from .diagnostics.tip import locate_tip
+from .diagnostics.tip import SAVGOL_WINDOW, crack_anchor, locate_tip, savgol_speed, speed_report
 from .io import CheckpointError, RunDirectory, atomic_write_json, list_checkpoints, read_checkpoint, read_timeseries
 
 #: ξ before the split point (fork) at which v_split is read
@@ -221,7 +232,7 @@ def snapshot_measurements(arrays: dict, x0: float, setup, params, v: float) -> d
     H = setup.height
     phi, ux, uy = arrays["phi"], arrays["ux"], arrays["uy"]
     ny, nx = phi.shape
-    tip = locate_tip(phi, h, x0, y0)
+    tip = locate_tip(phi, h, x0, y0, anchor=crack_anchor(setup))  # the crack's own front, not any damage
     out: dict = {"tip": {"x": tip.x, "y": tip.y, "found": bool(tip.found)}}
     centered = getattr(setup, "name", "") == "centered"
     try:
@@ -271,8 +282,14 @@ def snapshot_measurements(arrays: dict, x0: float, setup, params, v: float) -> d
     return out
 
 
-def path_measurements(ts: dict, split_x: float = float("nan")):
-    """``analyze_path`` of the time series' tip path (up to ``split_x`` when finite) and v_c."""
+def path_measurements(ts: dict, split_x: float = float("nan"), window: float = SAVGOL_WINDOW):
+    """``analyze_path`` of the time series' tip path (up to ``split_x`` when finite) and v_c.
+
+    Speeds are the centred Savitzky–Golay derivative of x_tip(t) over ``window`` ξ/c_s
+    (``diagnostics.tip.savgol_speed``; the run's trailing ``v`` column where the series is too short).
+    v_c is the speed at the envelope onset (``onset_x_envelope``: where the amplitude starts to grow
+    exponentially) when that is measured, else at the cycle onset; v_c_cycles is always the latter.
+    """
     x = np.asarray(ts.get("x_tip", []), dtype=float)
     y = np.asarray(ts.get("y_tip", []), dtype=float)
     x_max = float(split_x) if np.isfinite(split_x) else None
@@ -280,10 +297,18 @@ def path_measurements(ts: dict, split_x: float = float("nan")):
     d = pa.as_dict()
     t = np.asarray(ts.get("t", []), dtype=float)
     v = np.asarray(ts.get("v", []), dtype=float)
-    vc = vs = vf = float("nan")
+    if t.size:
+        vs_ = savgol_speed(t, x, window)
+        if np.isfinite(vs_).any():
+            v = vs_
+    vc = vs = vf = vcc = float("nan")
     m = np.isfinite(v) & np.isfinite(x)
     if pa.oscillating and t.size:
-        vc = onset_velocity(t[m], x[m], v[m], pa.onset_x, window=1.0)
+        vcc = onset_velocity(t[m], x[m], v[m], pa.onset_x, window=1.0)
+        on = pa.onset_x_envelope if np.isfinite(pa.onset_x_envelope) else pa.onset_x
+        vc = onset_velocity(t[m], x[m], v[m], on, window=1.0)
+    d["v_c_cycles"] = vcc
+    d["speed_window"] = float(window)
     if x_max is not None and t.size:
         # the fork of the φ = ½ contours lies ~3ξ past where the tip starts to deviate and slow down:
         # v_split is the approach speed SPLIT_LEAD before the fork, v_fork the speed at the fork
@@ -479,19 +504,30 @@ def figure_tip_path(ts, path_info, out: Path, title=""):
 
 
 def figure_eps_yy(eps, v, out: Path, title=""):
+    """ε_yy(x, y = 0) on the crack line: the whole profile, and a zoom on the 0–20ξ ahead of the tip whose
+    scale is set by the data there (so the dip ahead of an ℓ = 0 crack at v > 0.73 c_s shows)."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     d, e = np.asarray(eps["x_minus_tip"], float), np.asarray(eps["eps_yy"], float)
-    ax.plot(d, e, "k.-", lw=1.0, ms=3)
-    ax.axhline(0.0, color="gray", lw=0.6)
-    if np.isfinite(eps.get("far_field_strain", np.nan)):
-        ax.axhline(eps["far_field_strain"], color="b", ls=":", lw=0.8, label="grip strain $2\\delta_y/H$")
-    if np.isfinite(eps.get("x_min", np.nan)):
-        ax.plot([eps["x_min"]], [eps["min"]], "ro", ms=5, label=f"min at {eps['x_min']:.2f} ξ")
-    ax.set_xlabel("$(x - x_{tip})/\\xi$")
-    ax.set_ylabel("$\\epsilon_{yy}(x, y=0)$")
-    ax.set_title(f"{title}\nv = {v:.3g} $c_s$", fontsize=9)
-    ax.legend(loc="best", fontsize=8)
+    ahead = (d >= 0.0) & (d <= 20.0) & np.isfinite(e)
+    for ax, zoom in zip(axes, (False, True)):
+        ax.plot(d, e, "k.-", lw=1.0, ms=3)
+        ax.axhline(0.0, color="gray", lw=0.6)
+        if np.isfinite(eps.get("far_field_strain", np.nan)):
+            ax.axhline(eps["far_field_strain"], color="b", ls=":", lw=0.8, label="grip strain $2\\delta_y/H$")
+        if np.isfinite(eps.get("x_min", np.nan)):
+            ax.plot([eps["x_min"]], [eps["min"]], "ro", ms=5, label=f"min at {eps['x_min']:.2f} ξ")
+        ax.set_xlabel("$(x - x_{tip})/\\xi$")
+        ax.set_ylabel("$\\epsilon_{yy}(x, y=0)$")
+        if zoom and ahead.any():
+            lo, hi = float(np.min(e[ahead])), float(np.max(e[ahead]))
+            pad = 0.1 * max(hi - lo, 1e-6)
+            ax.set_xlim(0.0, 20.0)
+            ax.set_ylim(min(lo, 0.0) - pad, hi + pad)
+            ax.set_title("zoom: the 20ξ ahead of the tip", fontsize=9)
+        else:
+            ax.set_title(f"{title}\nv = {v:.3g} $c_s$", fontsize=9)
+        ax.legend(loc="best", fontsize=8)
     _save(fig, out)
 
 
@@ -544,10 +580,11 @@ def figure_gamma(ts, gamma, out: Path, title=""):
 
 
 # ------------------------------------------------------------------ driver
-def analyze_run(run_dir, *, figures: bool = True) -> dict:
+def analyze_run(run_dir, *, figures: bool = True, speed_window: float = SAVGOL_WINDOW) -> dict:
     """Recompute the measurements of ``run_dir``; store them in summary.json["analysis"]; return the summary.
 
-    See the module docstring for what ``"analysis"`` holds.
+    See the module docstring for what ``"analysis"`` holds. ``speed_window``: the Savitzky–Golay window
+    (ξ/c_s) of the analysis speeds.
     """
     from .setups import build_setup
 
@@ -564,8 +601,26 @@ def analyze_run(run_dir, *, figures: bool = True) -> dict:
         from .simulation import TRANSIENT_TIME
 
         vm = np.where(np.asarray(ts["t"], float) > TRANSIENT_TIME, vv, np.nan)  # as the run's own v_max
+        from .model.waves import far_field_speeds
+
+        try:
+            waves = far_field_speeds(params.energy, float(getattr(setup, "strain", 0.0)), params.j_min)
+        except (ValueError, ArithmeticError):
+            waves = {}
+        sp = speed_report(np.asarray(ts["t"], float), xt, window=speed_window, spacing=setup.grid.spacing,
+                          transient=TRANSIENT_TIME,
+                          limits={k: waves.get(k) for k in ("c_R_prestretched", "c_s_prestretched")})
+        sp.update({k: waves.get(k) for k in ("c_R_prestretched", "c_s_prestretched", "c_d_prestretched")})
+        an["speeds"] = sp
+        an["warnings"] = list(sp["warnings"])
+        # v_max: the centred smoothed speed (the run's trailing one, which shows the stick–slip spikes, apart)
+        v_max_s = sp["v_max"] if np.isfinite(sp["v_max"]) else (float(np.nanmax(vm)) if np.isfinite(vm).any()
+                                                               else None)
         an["tip_series"] = {"t_end": _f(ts["t"][-1]), "x_tip_end": _f(xt[-1]), "y_tip_end": _f(ts["y_tip"][-1]),
-                            "v_end": _f(vv[-1]), "v_max": float(np.nanmax(vm)) if np.isfinite(vm).any() else None,
+                            "v_end": sp["v_end"] if np.isfinite(sp["v_end"]) else _f(vv[-1]), "v_max": v_max_s,
+                            "v_end_trailing": _f(vv[-1]),
+                            "v_max_trailing": float(np.nanmax(vm)) if np.isfinite(vm).any() else None,
+                            "speed_window": float(speed_window),
                             "d_over_H_end": _f(ts["d_over_H"][-1]) if "d_over_H" in ts else None}
     snap = latest_snapshot(rd.path)
     meas = None
@@ -587,7 +642,7 @@ def analyze_run(run_dir, *, figures: bool = True) -> dict:
     split_obj = meas["split_obj"] if meas is not None else None
     split_x = split_obj.split_x if (split_obj is not None and split_obj.split) else float("nan")
     if n:
-        pa, pd = path_measurements(ts, split_x)
+        pa, pd = path_measurements(ts, split_x, speed_window)
         an["path"] = pd
         state, q = classify(pa, split_obj)
         an["state"] = state

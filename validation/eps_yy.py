@@ -159,8 +159,12 @@ def figure(grid, prof, mean, info, lefm, strain, path: Path, title: str):
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for ax, xmax in zip(axes, (grid[-1], 12.0)):
-        for p, i in zip(prof, info):
-            ax.plot(grid, p, lw=0.6, alpha=0.5, label=f"t = {i['t']:.0f}, v = {i['v']:.3f}" if xmax > 12 else None)
+        if len(prof):  # the snapshots as one family: a single legend entry (31 entries covered the plot)
+            ts_, vs_ = [i["t"] for i in info], [i["v"] for i in info]
+            fam = (f"{len(prof)} snapshots, t = {min(ts_):.0f}–{max(ts_):.0f}, v = {min(vs_):.3f}–{max(vs_):.3f}"
+                   if xmax > 12 else None)
+            for k, p in enumerate(prof):
+                ax.plot(grid, p, lw=0.6, alpha=0.4, color="0.55", label=fam if k == 0 else None)
         ax.plot(grid, mean, "k-", lw=2, label="mean")
         if lefm is not None:
             ax.plot(grid, lefm, "r--", lw=1.2, label="LEFM K-field (G = 0.9Γ0) + grip strain")
@@ -182,8 +186,26 @@ def figure(grid, prof, mean, info, lefm, strain, path: Path, title: str):
     plt.close(fig)
 
 
+def replot(tag: str) -> Path:
+    """Redraw eps_yy<TAG>.png from eps_yy<TAG>_results.json (mean and LEFM profiles; the single snapshots'
+    profiles are not stored there)."""
+    res = json.loads((HERE / f"eps_yy{tag}_results.json").read_text())
+    pr = res["profile"]
+    grid = np.asarray(pr["x_minus_tip"], float)
+    mean = np.asarray([np.nan if x is None else x for x in pr["eps_yy_mean"]], float)
+    lefm = np.asarray([np.nan if x is None else x for x in pr["eps_yy_lefm"]], float)
+    g = res["config"]["grid"]
+    title = (f"linear energy (ℓ = 0), modified, β = 0.28, H = {g['height']:g}ξ; mean of {len(res['snapshots'])} "
+             f"snapshots at v = {res['v_mean']:.3f} c_s")
+    out = HERE / f"eps_yy{tag}.png"
+    figure(grid, [], mean, [], lefm, res["mean_profile"]["far_field_strain"], out, title)
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--replot", metavar="TAG", default=None,
+                    help="only redraw eps_yy<TAG>.png from its results JSON (no run)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--load", type=float, default=1.6)
     ap.add_argument("--height", type=float, default=40.0)
@@ -194,6 +216,9 @@ def main(argv=None) -> int:
     ap.add_argument("--width", type=float, default=None, help="strip width W (default 2H)")
     ap.add_argument("--tag", default="", help="suffix of the output files (eps_yy<TAG>.png, eps_yy<TAG>_results.json)")
     a = ap.parse_args(argv)
+    if a.replot is not None:
+        print(replot(a.replot))
+        return 0
     doc = strip_doc(a.load, a.height, a.width or 2.0 * a.height, a.max_time, a.threads)
     out = a.runs / f"eps_yy_H{a.height:g}_W{a.load:g}"
     wall = run(doc, out)

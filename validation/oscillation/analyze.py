@@ -142,8 +142,9 @@ def measure(run: Path) -> dict:
     line = spec.size > 0 and spec[j] > 3.0 * np.median(spec[(kk >= 1 / BAND[1]) & (kk <= 1 / BAND[0])])
     oscill = (growth is not None and growth >= 0 and amp_late is not None and line
               and amp_late > 0.1 * float(_get(cfg, "grid", "spacing", 0.2)))
-    if state == "straight" and oscill:
-        state = "oscillating"
+    # the package's state is used for tip-splitting only; straight/oscillating is decided here (above)
+    split = isinstance(state, str) and "split" in state
+    state = state if split else ("oscillating" if oscill else "straight")
     return {
         "run": run.name, "energy": _get(cfg, "model", "energy", "neo-hookean"),
         "degradation": _get(cfg, "model", "degradation", "kkl"), "height": H, "width": W,
