@@ -25,7 +25,8 @@ Contents of ``"analysis"``:
   n_cycles, noise, threshold, x_range, the envelope's noise_floor, amplitude_saturated, growth_rate and
   onset_x_envelope (where the amplitude starts to grow exponentially; no amplitude threshold), and v_c = the
   smoothed speed when the tip first reaches onset_x_envelope (else onset_x; ``onset_velocity``, averaged over
-  1 ξ/c_s), v_c_cycles that at onset_x; v_split = the speed when it was
+  1 ξ/c_s; set whenever the growth is measured, even before the path is classified oscillating), v_c_cycles
+  that at onset_x; v_split = the speed when it was
   ``SPLIT_LEAD`` (5 ξ) short of the split point — the fork of the φ = ½ contours lies ~3 ξ past where
   the tip starts to deviate and decelerate — and v_fork = the speed at the fork (both null without a split). When the snapshot
   shows a split, the path is analysed up to the split point (the parent path).
@@ -305,8 +306,9 @@ def path_measurements(ts: dict, split_x: float = float("nan"), window: float = S
     m = np.isfinite(v) & np.isfinite(x)
     if pa.oscillating and t.size:
         vcc = onset_velocity(t[m], x[m], v[m], pa.onset_x, window=1.0)
-        on = pa.onset_x_envelope if np.isfinite(pa.onset_x_envelope) else pa.onset_x
-        vc = onset_velocity(t[m], x[m], v[m], on, window=1.0)
+        vc = vcc
+    if np.isfinite(pa.onset_x_envelope) and t.size:  # measured growth: v_c whatever the classification
+        vc = onset_velocity(t[m], x[m], v[m], pa.onset_x_envelope, window=1.0)
     d["v_c_cycles"] = vcc
     d["speed_window"] = float(window)
     if x_max is not None and t.size:

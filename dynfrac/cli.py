@@ -11,7 +11,8 @@
   dynfrac compare RUN RUN… [--out PATH]
 
 Exit status: 0 done (or stopped by a rule), 2 bad input (one line on stderr,
-nothing written), 3 the run stopped on a non-finite or runaway state, 4 an
+nothing written), 3 the run stopped on a non-finite or runaway state
+(or its static relaxation did not converge: nothing run), 4 an
 output error (e.g. disk full; the last checkpoint is intact), 130 interrupted
 (a checkpoint was written; resume with --resume).
 """
@@ -100,11 +101,16 @@ def _execute(cfg, out, resume=False, force=False) -> int:
         _err(str(exc))
         return EXIT_OUTPUT
     print(f"dynfrac: run directory {out}", file=sys.stderr, flush=True)
+    from .setups.relax import RelaxationNotConverged
+
     try:
         summary = sim.run()
     except CheckpointMismatch as exc:
         _err(str(exc))
         return EXIT_INPUT
+    except RelaxationNotConverged as exc:  # nothing written beyond config.toml and version.json
+        _err(str(exc))
+        return EXIT_STOPPED
     except OutputError as exc:
         _err(f"{exc} — the run stopped; the last checkpoint in {out}/checkpoints is intact")
         return EXIT_OUTPUT

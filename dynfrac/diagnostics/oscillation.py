@@ -27,9 +27,28 @@ Method (``analyze_path``):
    local quartic least-squares fit over ±λ/8 (unbiased for a sinusoid, noise
    averaged).
 6. The path oscillates when at least ``min_cycles`` consecutive cycles have
-   amplitude above ``threshold`` and periods within ±30 % of their median.
-   The longest such run defines λ (mean period), A (mean amplitude) and the
-   onset x (the upward crossing that starts the run's first cycle).
+   amplitude above ``threshold`` (default max(0.05 ξ, 5 σ_noise): a classification
+   rule only) and periods within ±30 % of their median. The longest such run defines λ (mean period) and
+   the cycle onset ``onset_x`` (the upward crossing that starts the run's first cycle).
+
+Amplitude and onset without a threshold (``path_envelope``, step 7):
+
+7. The detrended, uniformly resampled path is band-passed around the dominant
+   wavenumber by a Gaussian window in wavenumber (relative width
+   ``BAND_WIDTH``; zero-padded, so no wrap-around) and its analytic signal
+   (``scipy.signal.hilbert``) gives the envelope A(x) — the local amplitude,
+   continuous down to the noise. The noise floor is estimated from the path
+   itself: the white-noise σ of step 2 carried through the same band-pass
+   (rms envelope σ √(4 Δx σ_k √π), σ_k the window's width). ``amplitude`` (when
+   oscillating) and ``amplitude_saturated`` are the median envelope where it is
+   above half its 95th percentile (the saturated A); the envelope is
+   kept in ``envelope_x``/``envelope``. Exponential growth: where A rises from
+   ``GROWTH_LO`` × its pre-growth level A_base (max of the floor and the 10th
+   percentile before growth) to ``GROWTH_HI`` × its saturation, log A is fitted by
+   a line: slope = ``growth_rate`` (1/ξ); the Gaussian window multiplies a growing
+   e^{gx} exactly by e^{g²σ_x²/2}, which is removed; ``onset_x_envelope`` is where
+   the fitted exponential leaves A_base — the Hopf onset, measured without any
+   amplitude threshold.
 """
 from __future__ import annotations
 
@@ -37,9 +56,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d, uniform_filter1d
+from scipy.signal import hilbert
 
-#: default absolute floor of the amplitude threshold (ξ); a lattice-pinned straight crack wanders by less
+#: absolute floor of the cycle threshold that *classifies* a path as oscillating (ξ): a lattice-pinned straight
+#: crack wanders by ~1e-3 ξ at long wavelengths (measured on ℓ = 0, H = 60–100ξ strips). It is not used by the
+#: amplitude, the growth rate or the onset (``path_envelope``), which have no threshold.
 DEFAULT_THRESHOLD_FLOOR = 0.05
+#: relative width σ_k/k₀ of the Gaussian band-pass of the envelope
+BAND_WIDTH = 0.25
+#: the exponential-growth fit starts where the envelope exceeds this × its pre-growth level …
+GROWTH_LO = 10.0
+#: … and ends where it first reaches this × its saturation
+GROWTH_HI = 0.1
+#: the envelope must rise this far above its noise floor for a growth (and an onset) to be measured
+GROWTH_SNR = 30.0
 #: the automatic threshold is at least this many noise standard deviations
 NOISE_FACTOR = 5.0
 #: relative tolerance on the periods of one run of cycles
@@ -80,6 +110,19 @@ class PathAnalysis:
     cycle_amplitude: np.ndarray = field(repr=False)
     run: slice = field(default_factory=lambda: slice(0, 0))
     min_cycles: int = 2
+    noise_floor: float = float("nan")
+    amplitude_saturated: float = float("nan")
+    growth_rate: float = float("nan")
+    onset_x_envelope: float = float("nan")
+    base_amplitude: float = float("nan")
+    envelope_x: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    envelope: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+
+    def amplitude_at(self, x: float) -> float:
+        """The envelope A(x) (ξ) at ``x`` (nan outside the measured range)."""
+        if self.envelope_x.size < 2 or not self.envelope_x[0] <= x <= self.envelope_x[-1]:
+            return float("nan")
+        return float(np.interp(x, self.envelope_x, self.envelope))
 
     def cycles_before(self, x: float) -> int:
         """Number of cycles of the oscillating run that end at or before ``x``."""
@@ -99,6 +142,11 @@ class PathAnalysis:
             "noise": self.noise,
             "threshold": self.threshold,
             "x_range": self.x_range,
+            "noise_floor": self.noise_floor,
+            "amplitude_saturated": self.amplitude_saturated,
+            "growth_rate": self.growth_rate,
+            "onset_x_envelope": self.onset_x_envelope,
+            "base_amplitude": self.base_amplitude,
         }
 
 
@@ -216,6 +264,56 @@ def _extreme(xs, raw, smooth, lo, hi, half_width, sign):
     return float(sign * np.max(sign * vals))
 
 
+def path_envelope(xs: np.ndarray, s: np.ndarray, dx: float, wavelength: float, noise: float) -> dict:
+    """Envelope A(x) of a uniformly sampled, detrended path ``s`` around ``wavelength`` (step 7 of the module
+    docstring), its noise floor and the exponential-growth fit. Returns a dict: x, envelope (interior points
+    only: 2.5 σ_x from either end are dropped), noise_floor, sigma_x, saturated, base, growth_rate,
+    onset_x (nan where not measurable), fit_range."""
+    nan = float("nan")
+    out = {"x": np.zeros(0), "envelope": np.zeros(0), "noise_floor": nan, "sigma_x": nan, "saturated": nan,
+           "base": nan, "growth_rate": nan, "onset_x": nan, "fit_range": (nan, nan)}
+    n = s.size
+    if not (np.isfinite(wavelength) and wavelength > 0 and n >= 8):
+        return out
+    k0 = 1.0 / wavelength
+    sig_k = BAND_WIDTH * k0
+    sig_x = 1.0 / (2.0 * np.pi * sig_k)
+    pad = int(np.ceil(8.0 * sig_x / dx))
+    z = np.concatenate([np.zeros(pad), s, np.zeros(pad)])
+    N = z.size
+    f = np.fft.rfftfreq(N, dx)
+    band = np.fft.irfft(np.fft.rfft(z) * np.exp(-0.5 * ((f - k0) / sig_k) ** 2), N)
+    env = np.abs(hilbert(band))[pad:pad + n]
+    floor = float(noise * np.sqrt(4.0 * dx * sig_k * np.sqrt(np.pi)))
+    edge = int(np.ceil(2.5 * sig_x / dx))
+    if n - 2 * edge < 4:
+        return out
+    xv, ev = xs[edge:n - edge], env[edge:n - edge]
+    out.update({"x": xv, "envelope": ev, "noise_floor": floor, "sigma_x": float(sig_x)})
+    a_sat = float(np.percentile(ev, 95))
+    out["saturated"] = float(np.median(ev[ev >= 0.5 * a_sat]))
+    if not a_sat > GROWTH_SNR * floor or a_sat <= 0.0:
+        return out
+    above = np.nonzero(ev >= GROWTH_HI * a_sat)[0]
+    i_hi = int(above[0]) if above.size else ev.size
+    pre = ev[:i_hi]
+    base = max(floor, float(np.percentile(pre, 10))) if pre.size >= 3 else floor
+    out["base"] = base
+    if not GROWTH_LO * base < GROWTH_HI * a_sat:
+        return out
+    low = np.nonzero(pre < GROWTH_LO * base)[0]
+    i_lo = int(low[-1]) + 1 if low.size else 0
+    if i_hi - i_lo < 5 or (xv[i_hi - 1] - xv[i_lo]) < 0.5 * wavelength:
+        return out
+    g, c = np.polyfit(xv[i_lo:i_hi], np.log(ev[i_lo:i_hi]), 1)
+    if not g > 0:
+        return out
+    c -= 0.5 * (g * sig_x) ** 2  # the Gaussian band-pass multiplies e^{gx} by e^{g²σ_x²/2}
+    out.update({"growth_rate": float(g), "onset_x": float((np.log(base) - c) / g),
+                "fit_range": (float(xv[i_lo]), float(xv[i_hi - 1]))})
+    return out
+
+
 def analyze_path(x, y, *, min_cycles: int = 2, threshold: float | None = None, x_min: float | None = None,
                  x_max: float | None = None, resolution: float | None = None) -> PathAnalysis:
     """Detect and measure the oscillation of a crack path y(x) (ξ).
@@ -322,8 +420,14 @@ def analyze_path(x, y, *, min_cycles: int = 2, threshold: float | None = None, x
         lam = amp = onset = nan
         run = slice(0, 0)
         ncyc = 0 if not osc else ncyc
+    lam_env = lam if osc else lam_fft
+    env = path_envelope(xs, s0, dx, lam_env, noise)
+    if osc and np.isfinite(env["saturated"]):  # the saturated envelope replaces the cycles' half peak-to-peak
+        amp = float(env["saturated"])
     return PathAnalysis(bool(osc), lam, amp, onset, float(lam_fft), int(ncyc), noise, thr,
-                        (float(x[0]), float(x[-1])), starts, ends, periods, amps, run, min_cycles)
+                        (float(x[0]), float(x[-1])), starts, ends, periods, amps, run, min_cycles,
+                        env["noise_floor"], env["saturated"], env["growth_rate"], env["onset_x"], env["base"],
+                        env["x"], env["envelope"])
 
 
 def onset_velocity(t, x, v, onset_x: float, *, window: float = 0.0) -> float:

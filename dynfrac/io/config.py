@@ -594,7 +594,22 @@ class Config(BaseModel):
             except (ValueError, ArithmeticError) as e:  # root search failure
                 raise ConfigError("loading.w_over_gamma0", f"cannot find δ_y for this load ({e}), got {ld.w_over_gamma0!r}") from None
         self._resolve_time_step(params)
+        self._warn_far_field_damage(params)
         return self
+
+    def _warn_far_field_damage(self, params) -> None:
+        """Log a warning (not an error) when the far field's e_strain damages intact material (modified set:
+        e_strain > e_c/4; ``dynfrac.model.waves.far_field_damage_warning``)."""
+        from dynfrac.model.waves import far_field_damage_warning
+
+        try:
+            msg = far_field_damage_warning(params, self.far_field_strain())
+        except (ArithmeticError, ValueError):  # the load itself was checked above
+            return
+        if msg:
+            import logging
+
+            logging.getLogger("dynfrac.config").warning("configuration warning: %s", msg)
 
     def _resolve_time_step(self, params) -> None:
         """Fill in time.dt and time.phi_substeps where "auto", then check them against the limits."""

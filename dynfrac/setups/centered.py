@@ -212,7 +212,7 @@ class CenteredSetup:
         """η(x): the two edge bands only (``x_tip`` is ignored)."""
         return self.damping_bands.profile(self.x_of(x0), None)
 
-    def treadmill_shift(self, state: State, x_tip: float) -> int:
+    def treadmill_shift(self, state: State, x_tip: float, t: float | None = None) -> int:
         return 0
 
     def crack_at_end(self, state: State, x_tip: float, margin: float | None = None) -> bool:

@@ -160,6 +160,34 @@ class RelaxationReport:
                 "preconditioner_setups": int(self.preconditioner_setups)}
 
 
+class RelaxationNotConverged(RuntimeError):
+    """The static relaxation stopped above its tolerance: the run must not start from that state.
+
+    ``report`` is the ``RelaxationReport``; the message is one line naming the residual, the tolerance,
+    the iterations and the keys to change (``setup.relax_max_iter``, ``setup.relax_tol``).
+    """
+
+    def __init__(self, report: "RelaxationReport", tol: float, max_iter: int):
+        self.report, self.tol, self.max_iter = report, float(tol), int(max_iter)
+        capped = report.iterations >= max_iter
+        why = (f"the iteration cap setup.relax_max_iter = {max_iter} was reached" if capped else
+               f"the Newton iteration stalled after {report.iterations} of setup.relax_max_iter = {max_iter}")
+        super().__init__(
+            f"static relaxation did not converge: residual {report.residual:.3e} > tolerance "
+            f"setup.relax_tol = {tol:.3g} after {report.iterations} Newton iterations ({why}); "
+            f"raise setup.relax_max_iter or loosen setup.relax_tol (≤ 1e-2), e.g. --set setup.relax_max_iter="
+            f"{max(2 * max_iter, 50)}")
+
+    def __reduce__(self):
+        return (type(self), (self.report, self.tol, self.max_iter))
+
+
+def check_converged(report: "RelaxationReport", tol: float, max_iter: int) -> None:
+    """Raise ``RelaxationNotConverged`` unless ``report`` converged."""
+    if not report.converged:
+        raise RelaxationNotConverged(report, tol, max_iter)
+
+
 class ForceBalance:
     """r(u) = ∇·P(u, φ) at interior nodes for fixed φ, and its sparse Jacobian."""
 

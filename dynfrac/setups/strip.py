@@ -17,8 +17,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kernels.common import Boundaries, Grid, State
-from ..model import ModelParameters, delta_y_from_load, uniaxial_energy_density
+from ..model import ENERGIES, ModelParameters, delta_y_from_load, uniaxial_energy_density
 from .relax import RelaxationReport, relax
+
+
+#: ξ added to c_d × elapsed time in the treadmill's shift bound
+TREADMILL_MARGIN = 3.0
 
 
 def nodes_for(length: float, spacing: float, odd: bool = False) -> int:
@@ -91,6 +95,8 @@ class StripSetup:
         self.y = (np.arange(self.grid.ny) - (self.grid.ny - 1) // 2) * spacing
         self.y0 = float(self.y[0])
         self.centre_col = (self.grid.nx - 1) // 2
+        #: c_s: the fastest wave of the energy (bounds the treadmill shift per tick)
+        self.max_tip_speed = float(ENERGIES[params.energy].c_d)
 
     # -- coordinates -------------------------------------------------------
     def x_of(self, x0: float) -> np.ndarray:
@@ -158,15 +164,38 @@ class StripSetup:
     def damping_profile(self, x0: float, x_tip: float | None) -> np.ndarray:
         return self.damping_bands.profile(self.x_of(x0), x_tip)
 
-    def treadmill_shift(self, state: State, x_tip: float) -> int:
-        """Shift so that the tip is back at the centre column; returns the columns dropped."""
+    def max_shift(self, state: State, t: float | None) -> float:
+        """Largest treadmill shift (ξ) physics allows at time t: the fastest wave (c_d of the energy) times
+        the time since the previous treadmill check, plus ``TREADMILL_MARGIN``; inf without a time."""
+        if t is None:
+            return float("inf")
+        t_prev = float(state.extra.get("treadmill_t", 0.0))
+        return self.max_tip_speed * max(float(t) - t_prev, 0.0) + TREADMILL_MARGIN
+
+    def treadmill_shift(self, state: State, x_tip: float, t: float | None = None) -> int:
+        """Shift so that the tip is back at the centre column; returns the columns dropped.
+
+        With the time t (ξ/c_s) the shift is bounded by physics (``max_shift``: a tip cannot outrun c_d, so
+        a larger request is a bad tip and must not drop the crack's own region); always by nx − 2. A capped
+        shift is counted in ``state.extra['treadmill_capped']``.
+        """
+        if t is not None:
+            bound = self.max_shift(state, t)
+            state.extra["treadmill_t"] = float(t)
+        else:
+            bound = float("inf")
         if not self.treadmill or not np.isfinite(x_tip):
             return 0
         x0 = state.extra.get("x0", 0.0)
         k = int(np.floor((x_tip - x0) / self.grid.spacing)) - self.centre_col
         if k <= 0:
             return 0
-        k = min(k, self.grid.nx - 2)
+        k_phys = int(np.floor(bound / self.grid.spacing + 1e-9)) if np.isfinite(bound) else k
+        if k > k_phys:
+            state.extra["treadmill_capped"] = int(state.extra.get("treadmill_capped", 0)) + 1
+        k = min(k, k_phys, self.grid.nx - 2)
+        if k <= 0:
+            return 0
         ff = self.far_field(state)
         for name, col in ff.items():
             a = getattr(state, name)
