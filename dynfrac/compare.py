@@ -70,7 +70,8 @@ def legend_labels(configs, names=None) -> list[str]:
     keys = [k for k in flats[0] if any(f.get(k) != flats[0].get(k) for f in flats[1:])]
     keys += [k for f in flats[1:] for k in f if k not in flats[0] and k not in keys]
     main = [k for k in keys if not k.startswith(SECONDARY_PREFIXES)]
-    shown = main or keys
+    order = list(HUMAN)  # the load first, then the model, the grid, …
+    shown = sorted(main or keys, key=lambda k: order.index(k) if k in order else len(order))
     labels = []
     for i, f in enumerate(flats):
         parts = []
@@ -138,6 +139,12 @@ def compare_runs(runs, out: str | Path | None = None) -> Path:
                 ax_g.plot([pt[0]], [pt[1]], "s", color=colour, ms=7, label=label)
                 any_gamma = True
     ax_path.set(xlabel="x_tip/ξ (lab frame)", ylabel="y_tip/ξ", title="tip paths")
+    ys = [np.abs(np.asarray(ts["y_tip"], float)) for ts in series if ts and len(ts.get("step", []))]
+    ymax = max((float(np.nanmax(y)) for y in ys if np.isfinite(y).any()), default=0.0)
+    span = max(1.0, 1.15 * ymax)  # at least ±1ξ: a straight crack looks straight, not like 1e-5ξ of noise
+    ax_path.set_ylim(-span, span)
+    ax_path.ticklabel_format(axis="y", useOffset=False, style="plain")
+    ax_g.margins(0.15)
     ax_v.set(xlabel="d/H (crack advance / strip height)", ylabel="v/c_s",
              title="tip speed (1 ξ/c_s window)")
     ax_v.set_ylim(bottom=0.0)
@@ -153,7 +160,7 @@ def compare_runs(runs, out: str | Path | None = None) -> Path:
         ncol = 1 if len(handles) <= 4 or max(len(s) for s in labs) > 40 else 2
         fig.legend(handles, labs, loc="upper center", ncol=ncol, fontsize=9, frameon=False,
                    bbox_to_anchor=(0.5, 1.0))
-    top = 1.0 - 0.035 * (int(np.ceil(len(handles) / (ncol if handles else 1))) + 0.5) if handles else 0.97
+    top = 1.0 - 0.03 * (int(np.ceil(len(handles) / (ncol if handles else 1))) + 0.3) if handles else 0.97
     fig.tight_layout(rect=(0, 0, 1, top))
     out = Path(out) if out is not None else Path("compare.png")
     out.parent.mkdir(parents=True, exist_ok=True)
