@@ -2,8 +2,9 @@
 
   dynfrac run [CONFIG] [--out DIR] [--set section.key=value ...] [--backend B] [--resume RUN] [--force]
   dynfrac plot RUN
-  dynfrac analyze RUN
+  dynfrac analyze RUN [--json]  (a ≤ 15-line summary; --json: every measurement)
   dynfrac sweep SWEEP.toml [--out DIR] [--workers N] [--dask ADDRESS] [--backend B]
+  dynfrac sweep --list-presets
   dynfrac info
   dynfrac config            (the configuration reference, Markdown)
   dynfrac export RUN --to netcdf|vtk [--out PATH]      (dynfrac.cli_tools, docs/outputs.md)
@@ -14,7 +15,11 @@ Exit status: 0 done (or stopped by a rule), 2 bad input (one line on stderr,
 nothing written), 3 the run stopped on a non-finite or runaway state
 (or its static relaxation did not converge: nothing run), 4 an
 output error (e.g. disk full; the last checkpoint is intact), 130 interrupted
-(a checkpoint was written; resume with --resume).
+(a checkpoint was written; resume with --resume), 141 stdout's reader closed
+the pipe (``dynfrac config | head``; nothing printed).
+
+Run directories (docs/cli.md): a directory that holds a run is never written by a
+command that will not run in it; every check happens before anything is written.
 """
 from __future__ import annotations
 
@@ -24,34 +29,75 @@ import sys
 from pathlib import Path
 
 EXIT_OK, EXIT_INPUT, EXIT_STOPPED, EXIT_OUTPUT, EXIT_INTERRUPTED = 0, 2, 3, 4, 130
+EXIT_PIPE = 141  # 128 + SIGPIPE: stdout's reader closed the pipe (nothing is printed about it)
 
 
 def _err(msg: str) -> None:
     print(f"dynfrac: error: {msg}", file=sys.stderr, flush=True)
 
 
+class _Version(argparse.Action):
+    """``--version``: dynfrac and numba versions (numba imported only when asked)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from . import __version__
+
+        try:
+            import numba
+
+            nb = numba.__version__
+        except Exception as exc:  # noqa: BLE001 - a broken numba is worth saying, not a traceback
+            nb = f"unavailable ({type(exc).__name__})"
+        print(f"dynfrac {__version__} (numba {nb}, python {sys.version.split()[0]})")
+        parser.exit()
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="dynfrac", description="2D dynamic brittle fracture, Lagrangian phase field.")
-    sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("run", help="run a simulation (no CONFIG: the embedded default strip)")
-    r.add_argument("config", nargs="?", help="TOML configuration file")
-    r.add_argument("--out", help="run directory (default runs/run-<UTC time>)")
-    r.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a key")
+    p = argparse.ArgumentParser(prog="dynfrac", description="2D dynamic brittle fracture, Lagrangian phase field.",
+                                epilog="Exit status: 0 done, 2 bad input (nothing written), 3 non-finite or runaway "
+                                       "state, 4 output error, 130 interrupted (resumable), 141 output pipe closed. "
+                                       "'dynfrac COMMAND -h' describes each command.")
+    p.add_argument("--version", action=_Version, help="print the dynfrac and numba versions and exit")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    r = sub.add_parser("run", help="run a simulation (no CONFIG: the embedded default strip)",
+                       epilog="--out DIR must be absent or empty. A DIR that holds a run: same configuration -> "
+                              "refused (use --resume to continue, --force to start over); different configuration "
+                              "-> refused, naming the differing keys, unless --force. --force moves the old run "
+                              "aside to DIR.old-<UTC time>. A non-empty DIR that is not a run is always refused. "
+                              "Refusals exit 2 and write nothing.")
+    r.add_argument("config", nargs="?", help="TOML configuration file (keys: dynfrac config); with --resume: "
+                                             "the configuration to continue with (default RUN/config.toml)")
+    r.add_argument("--out", metavar="DIR", help="run directory: absent or empty (default runs/run-<UTC time>); one "
+                                                "that holds a run is refused unless --force")
+    r.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override one configuration key, e.g. --set model.beta=2.8 (repeatable; applied after CONFIG)")
     r.add_argument("--backend", choices=["cpu", "reference", "cuda"], help="override run.backend")
-    r.add_argument("--resume", metavar="RUN", help="continue the run in directory RUN from its newest checkpoint")
-    r.add_argument("--force", action="store_true", help="resume even if the configuration changed")
-    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--resume", metavar="RUN", help="continue the run in directory RUN from its newest good checkpoint")
+    r.add_argument("--force", action="store_true",
+                   help="with --resume: continue even if the configuration changed; without: move the run in DIR "
+                        "aside to DIR.old-<UTC time> (nothing is deleted) and start over")
+    r.add_argument("--quiet", action="store_true", help="no progress bar (sets run.progress = false)")
     pl = sub.add_parser("plot", help="(re)draw the figures of a run directory")
-    pl.add_argument("run")
-    an = sub.add_parser("analyze", help="recompute the crack measurements of a run directory (no re-run)")
-    an.add_argument("run")
+    pl.add_argument("run", metavar="RUN", help="a run directory (written by dynfrac run)")
+    an = sub.add_parser("analyze", help="recompute the crack measurements of a run directory (no re-run) and "
+                                        "print a summary")
+    an.add_argument("run", metavar="RUN", help="a run directory (written by dynfrac run)")
+    an.add_argument("--json", action="store_true",
+                    help="print every measurement as JSON (the 'analysis' of summary.json) instead of the summary")
     sw = sub.add_parser("sweep", help="run a parameter sweep (SWEEP.toml: base configuration + axes)")
-    sw.add_argument("sweep_file")
+    sw.add_argument("sweep_file", nargs="?", metavar="SWEEP_FILE",
+                    help="sweep file (TOML: [sweep], [base], [axes]); with --preset: a preset name")
+    sw.add_argument("--list-presets", action="store_true",
+                    help="list the built-in study presets (name, points, what each one measures) and exit")
     sw.add_argument("--out", help="sweep directory (default: beside SWEEP.toml, named after it)")
     sw.add_argument("--workers", type=int, default=0, help="local worker processes (0 = one per core)")
     sw.add_argument("--dask", metavar="ADDRESS", help="run on a Dask distributed scheduler at ADDRESS")
     sw.add_argument("--backend", choices=["cpu", "reference", "cuda"], help="override run.backend of every point")
-    sw.add_argument("--preset", action="store_true", help="SWEEP_FILE names a built-in study preset")
+    sw.add_argument("--preset", action="store_true",
+                    help="SWEEP_FILE names a built-in study preset (see --list-presets)")
     sub.add_parser("info", help="backends, versions, threads")
     sub.add_parser("config", help="print the configuration reference (Markdown)")
     from .cli_tools import add_parsers as _add_tool_parsers  # export, movie, compare
@@ -70,6 +116,8 @@ def _cmd_run(a) -> int:
         overrides.append("run.progress=false")
     try:
         if a.resume:
+            if a.out:
+                raise ConfigError("--out", "not with --resume (the run continues in RUN)")
             run_dir = Path(a.resume)
             src = a.config or (run_dir / "config.toml")
             if not Path(src).is_file():
@@ -88,18 +136,26 @@ def _cmd_run(a) -> int:
 
 def _execute(cfg, out, resume=False, force=False) -> int:
     from .io import CheckpointMismatch, ConfigMismatch, OutputError
+    from .io.rundir import RunDirRefused, plan_run_dir
     from .kernels import BackendUnavailable
     from .model import ParameterError
     from .simulation import Simulation
 
     try:
-        sim = Simulation(cfg, out, resume=resume, force=force, command_line=sys.argv)
-    except (ParameterError, BackendUnavailable, ConfigMismatch, FileExistsError) as exc:
+        # the run-directory contract (docs/cli.md), checked before anything is written
+        plan = plan_run_dir(out, cfg, resume=resume, force=force)
+        sim = Simulation(cfg, out, resume=resume, force=force, command_line=sys.argv,
+                         before_create=lambda: plan.apply(log=lambda m: print(m, file=sys.stderr, flush=True)))
+    except (ParameterError, BackendUnavailable, ConfigMismatch, CheckpointMismatch, RunDirRefused,
+            FileExistsError) as exc:
         _err(str(exc))
         return EXIT_INPUT
     except OutputError as exc:
         _err(str(exc))
         return EXIT_OUTPUT
+    except OSError as exc:  # e.g. the run directory cannot be listed
+        _err(f"{exc.filename or out}: {exc.strerror or exc}")
+        return EXIT_INPUT
     print(f"dynfrac: run directory {out}", file=sys.stderr, flush=True)
     from .setups.relax import RelaxationNotConverged
 
@@ -171,9 +227,14 @@ def _cmd_analyze(a) -> int:
         _err(f"{a.run}: not a dynfrac run directory (no config.toml)")
         return EXIT_INPUT
     summary = analyze_run(a.run)
-    import json
+    if getattr(a, "json", False):
+        import json
 
-    print(json.dumps(summary.get("analysis", summary), indent=2, default=str))
+        print(json.dumps(summary.get("analysis", summary), indent=2, default=str))
+    else:
+        from .report import summary_lines
+
+        print("\n".join(summary_lines(summary, str(a.run))))
     return EXIT_OK
 
 
@@ -183,13 +244,38 @@ def _cmd_sweep(a) -> int:
     return run_sweep_command(a)
 
 
+def _broken_pipe() -> int:
+    """The reader of stdout went away (``dynfrac config | head``): stop quietly, as a SIGPIPE'd tool does.
+
+    stdout is pointed at /dev/null so that the interpreter's final flush cannot fail again."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):  # stdout already closed or not a real file
+        pass
+    return EXIT_PIPE
+
+
+def main(argv=None) -> int:
+    try:
+        try:
+            return _main(argv)
+        finally:  # also after --help / --version (SystemExit): a closed pipe shows up here or in print
+            sys.stdout.flush()
+    except BrokenPipeError:
+        return _broken_pipe()
+
+
 def _tool_commands() -> dict:
     from .cli_tools import COMMANDS
 
     return COMMANDS
 
 
-def main(argv=None) -> int:
+def _main(argv=None) -> int:
     a = _parser().parse_args(argv)
     fn = {"run": _cmd_run, "plot": _cmd_plot, "info": _cmd_info, "config": _cmd_config,
           "analyze": _cmd_analyze, "sweep": _cmd_sweep, **_tool_commands()}[a.command]

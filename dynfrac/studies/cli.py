@@ -1,7 +1,8 @@
 """``dynfrac sweep``: run a sweep file (or a built-in preset) and print one line per finished point.
 
   dynfrac sweep SWEEP.toml [--out DIR] [--workers N] [--dask ADDRESS] [--backend B]
-  dynfrac sweep --preset NAME [--out DIR] …      (NAME: see dynfrac.studies.presets; "list" lists them)
+  dynfrac sweep --preset NAME [--out DIR] …      (NAME: see dynfrac.studies.presets)
+  dynfrac sweep --list-presets                    (name, points and a one-line description of each preset)
 
 Default output directory: beside SWEEP.toml, named after it (``runs/load-scan.toml`` →
 ``runs/load-scan/``); for a preset, ``sweeps/NAME`` in the current directory. Re-running the same
@@ -28,9 +29,23 @@ def _say(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
-def run_sweep_command(args) -> int:
-    """Run ``dynfrac sweep`` for the parsed ``args`` (sweep_file, out, workers, dask, backend, preset)."""
+def print_presets(file=None) -> None:
+    """One line per built-in preset: name, number of points, figure of the paper, what it measures."""
     from .presets import list_presets, load_preset
+
+    names = list_presets()
+    width = max((len(n) for n in names), default=0)
+    for n in names:
+        spec = load_preset(n)
+        fig = spec.preset.get("figure")
+        what = " ".join(str(spec.preset.get("summary") or spec.description or "").split())
+        print(f"{n:{width}s}  {spec.n_points:3d} points  {f'Fig. {fig}: ' if fig else ''}{what}", file=file or sys.stdout)
+
+
+def run_sweep_command(args) -> int:
+    """Run ``dynfrac sweep`` for the parsed ``args`` (sweep_file, out, workers, dask, backend, preset,
+    list_presets)."""
+    from .presets import load_preset
     from .sweep import SweepError, load_sweep, open_results, run_sweep
 
     name = getattr(args, "sweep_file", None)
@@ -40,19 +55,19 @@ def run_sweep_command(args) -> int:
     backend = getattr(args, "backend", None)
     preset = bool(getattr(args, "preset", False))
     try:
-        if preset and name == "list":
-            for n in list_presets():
-                spec = load_preset(n)
-                print(f"{n:32s} {spec.n_points:4d} points  {spec.preset.get('summary', spec.description)}")
+        if getattr(args, "list_presets", False) or (preset and name == "list"):
+            print_presets()
             return EXIT_OK
         if workers < 0:
             raise SweepError("--workers", f"must be ≥ 0 (0 = one per core), got {workers}")
         if preset:
+            if not name:
+                raise SweepError("--preset", "give a preset name (dynfrac sweep --list-presets lists them)")
             spec = load_preset(name)
             out = Path(out_arg) if out_arg else Path("sweeps") / name
         else:
             if not name:
-                raise SweepError("sweep", "give a sweep file (or --preset NAME)")
+                raise SweepError("sweep", "give a sweep file (or --preset NAME; --list-presets lists the presets)")
             spec = load_sweep(name)
             out = Path(out_arg) if out_arg else Path(name).with_suffix("")
             if out == Path(name):  # a sweep file without .toml
