@@ -335,3 +335,21 @@ def test_errors_and_configs_survive_pickling():
         assert str(e2) == str(e) and e2.key == e.key and e2.errors == e.errors
     else:  # pragma: no cover
         raise AssertionError("expected ConfigError")
+
+
+def test_the_documented_reference_table_is_the_generated_one():
+    """README (or docs/) carries `dynfrac config`'s table: every generated row, verbatim, and no stale row."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    docs = [root / "README.md", *sorted((root / "docs").glob("*.md"))]
+    header = "| key | type | default | allowed | units | meaning |"
+    holders = [p for p in docs if p.is_file() and header in p.read_text(encoding="utf-8")]
+    assert holders, "no configuration reference table in README.md or docs/*.md"
+    text = holders[0].read_text(encoding="utf-8")
+    generated = [ln for ln in describe_config().splitlines() if ln.startswith("| `")]
+    documented = [ln for ln in text.splitlines() if ln.startswith("| `") and ln.split("|")[1].strip(" `").count(".") == 1
+                  and ln.split("|")[1].strip(" `").split(".")[0] in SECTIONS]
+    missing = [ln[:60] for ln in generated if ln not in text]
+    stale = [ln[:60] for ln in documented if ln not in generated]
+    assert not missing and not stale, f"regenerate the table with `dynfrac config`: missing {missing}, stale {stale}"
