@@ -102,9 +102,13 @@ def make_movie(run_dir: str | Path, field: str = "phi", out: str | Path | None =
     fig, ax = plt.subplots(figsize=(width_in, height_in), dpi=100)
     title0 = (f"{params.energy}, {params.degradation}, H = {cfg.grid.height:g}ξ"
               + (f", W/Γ0 = {cfg.loading.w_over_gamma0:.3g}" if cfg.loading.w_over_gamma0 else ""))
-    frames = []
-    cbar = None
-    for k in range(n):
+    cbar = []  # the one colour bar, made with the first frame
+
+    def frames():  # rendered one at a time: a long run's movie is not held in memory (except a GIF's)
+        for k in range(n):
+            yield frame(k)
+
+    def frame(k):
         s = ds.isel(time=k)
         ax.clear()
         xl = x + offs[k]
@@ -123,29 +127,32 @@ def make_movie(run_dir: str | Path, field: str = "phi", out: str | Path | None =
         ax.set_aspect("equal")
         ax.set_title(f"{title0}\n{'φ' if field == 'phi' else 'e_strain/μ, deformed frame'}, "
                      f"t = {times[k]:.4g} ξ/c_s (snapshot {k + 1}/{n})", fontsize=9)
-        if cbar is None:
-            cbar = fig.colorbar(im, ax=ax, shrink=0.85, label=label)
+        if not cbar:
+            cbar.append(fig.colorbar(im, ax=ax, shrink=0.85, label=label))
             fig.tight_layout()
         else:
-            cbar.update_normal(im)
+            cbar[0].update_normal(im)
         fig.canvas.draw()
-        frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
-    plt.close(fig)
-    _write(frames, out, fps)
+        return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+
+    try:
+        _write(frames(), out, fps)
+    finally:
+        plt.close(fig)
     return out
 
 
-def _write(frames: list[np.ndarray], out: Path, fps: int) -> None:
+def _write(frames, out: Path, fps: int) -> None:
+    """Write the RGB frames of the iterable ``frames`` to ``out`` (mp4 or gif, by suffix), atomically."""
     tmp = out.with_name(f".{out.stem}.tmp{out.suffix}")
     if out.suffix.lower() == ".mp4":
         import imageio.v2 as iio
 
-        h, w = frames[0].shape[:2]
-        h2, w2 = h - h % 2, w - w % 2  # H.264 wants even sizes
         with iio.get_writer(tmp, format="FFMPEG", fps=fps, codec="libx264", pixelformat="yuv420p",
                             macro_block_size=1, ffmpeg_log_level="error") as wr:
             for f in frames:
-                wr.append_data(np.ascontiguousarray(f[:h2, :w2]))
+                h, w = f.shape[:2]
+                wr.append_data(np.ascontiguousarray(f[: h - h % 2, : w - w % 2]))  # H.264 wants even sizes
     else:
         from PIL import Image
 
