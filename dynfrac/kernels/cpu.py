@@ -42,487 +42,27 @@ ring-buffer intermediates (e, P⁰, g, 1/f, …: their rounding is far below tha
 of the stored fields they derive from; float32 results stay as close to the
 float64 reference as the reference's own float32 results are).
 
-The pointwise physics is passed in as compiled functions from
-``dynfrac.model``; nothing here knows which energy or degradation it runs.
-They are recompiled here from their Python source with NumPy's error model
-(no ZeroDivisionError checks, whose early exits keep LLVM from vectorising
-the loops that call them); the arithmetic, and so every result, is
-unchanged. Kernels taking dispatcher arguments cannot be cached on disk by
-Numba, so they compile once per process and physics combination.
+The loops live in ``cpu_kernels.py``, a template that calls the pointwise
+physics of ``dynfrac.model`` as module globals; ``dynfrac.kernels.cache``
+binds them per physics combination in a generated copy compiled with
+``cache=True``, so the machine code is built once per machine and loaded by
+every later process. The model functions are recompiled from their Python
+source with NumPy's error model (no ZeroDivisionError checks, whose early
+exits keep LLVM from vectorising the loops that call them) and inlined; the
+arithmetic, and so every result, is that of the reference.
 
 Memory: 12 fields per node (96 B/node in float64: the 7 state fields and 5
 spare buffers) plus 37 padded rows per block.
 """
 from __future__ import annotations
 
-from functools import lru_cache
-
 import numba
 import numpy as np
-from numba import prange
 
-from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
-from .common import MIRROR, Boundaries, Grid, State, StepConstants, band_from_row_minima
-
-_OPTS = dict(parallel=True, nogil=True, error_model="numpy")
-_HELP = dict(nogil=True, error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
-
-# --- per-block scratch rows (``scratch``, in the state's precision) ------------
-# node rows of φ_c (ring of 2): g, 5Δt/(12 f)
-_G1, _IF1 = 0, 2
-# element rows: e (ring of 2); the stress combinations Q (4 rows, ring of 3, see
-# ``_elem_row``); g_e(φ_c), g_e(φ_{c+1}) (rings of 2)
-_E, _Q, _GE1, _GE2 = 4, 6, 18, 20
-# node rows of φ_{c+1} (ring of 2): g, 1/f, (f(φ_{c+1}) − f(φ_c))/(Δt f(φ_{c+1}))
-_G2, _IF2, _RF = 22, 24, 26
-# node row: η∇²v_c (x, y); the φ rate G of the row just updated (for the dissipation G·Δφ)
-_LX, _LY, _GR = 28, 29, 30
-_NR = 31
-# --- per-block scratch rows (``scratch_s``, in the state's precision) ----------
-# φ_{c+1} of a halo row; complete v_c (rings of 3)
-_PH, _VX, _VY = 0, 1, 4
-_NRS = 7
-
-
-@lru_cache(maxsize=None)
-def _numpy_error_model(fn):
-    """``fn`` (a model function) compiled from its own source with NumPy's error model."""
-    return numba.njit(inline="always", error_model="numpy", nogil=True)(fn.py_func)
-
-
-# --- row stages ---------------------------------------------------------------
-# Each is one loop over a row, written so that LLVM vectorises it: no branches
-# but selects, and few enough distinct rows (pointers) that the overlap checks
-# LLVM must emit stay under its limit.
-
-@numba.njit(**_HELP)
-def _g_row(degr_fn, kin_fn, phi, r, g_delta, out, sg, sif, c):
-    """g and c/f of φ = phi[r] into out[sg], out[sif]."""
-    for i in range(phi.shape[1]):
-        g, dg, w, dw = degr_fn(np.float64(phi[r, i]))
-        f, df = kin_fn(g, dg, g_delta)
-        out[sg, i] = g
-        out[sif, i] = c / f
-
-
-@numba.njit(**_HELP)
-def _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux, uy, phi, m, inv, j_min, g_delta, c5, out, se, sq,
-              sga, sgb, sif, sge, energy, degr):
-    """Element row m (nodes m, m+1) of u.
-
-    out[sq:sq+4] = (Pxx ± Pxy, Pyx ± Pyy) of P⁰ (the divergence at a node is then
-    four products, see ``_div``); if ``energy``, e → out[se]. If ``degr``, also
-    g and 5Δt/12f of φ = phi[m+1] → out[sgb], out[sif], and g_e/(2Δ) → out[sge],
-    with g_e the corner mean of g on node rows out[sga] (row m, given) and out[sgb].
-    """
-    ne = ux.shape[1] - 1
-    ginv = 0.25 * inv
-    r = m + 1
-    gprev = 0.0
-    if degr:
-        g, dg, w, dw = degr_fn(np.float64(phi[r, 0]))
-        f, df = kin_fn(g, dg, g_delta)
-        out[sgb, 0] = g
-        out[sif, 0] = c5 / f
-        gprev = g
-    for i in range(ne):
-        a, b = np.float64(ux[m, i]), np.float64(ux[m, i + 1])  # corners: a b below, c d above
-        c, d = np.float64(ux[m + 1, i]), np.float64(ux[m + 1, i + 1])
-        Fxx = 1.0 + ((b - a) + (d - c)) * inv
-        Fxy = ((c - a) + (d - b)) * inv
-        a, b = np.float64(uy[m, i]), np.float64(uy[m, i + 1])  # corners: a b below, c d above
-        c, d = np.float64(uy[m + 1, i]), np.float64(uy[m + 1, i + 1])
-        Fyx = ((b - a) + (d - c)) * inv
-        Fyy = 1.0 + ((c - a) + (d - b)) * inv
-        if energy:
-            out[se, i] = energy_fn(Fxx, Fxy, Fyx, Fyy, j_min)
-        Pxx, Pxy, Pyx, Pyy = stress_fn(Fxx, Fxy, Fyx, Fyy, j_min)
-        out[sq, i] = Pxx + Pxy
-        out[sq + 1, i] = Pxx - Pxy
-        out[sq + 2, i] = Pyx + Pyy
-        out[sq + 3, i] = Pyx - Pyy
-        if degr:
-            g, dg, w, dw = degr_fn(np.float64(phi[r, i + 1]))
-            f, df = kin_fn(g, dg, g_delta)
-            out[sgb, i + 1] = g
-            out[sif, i + 1] = c5 / f
-            out[sge, i] = ginv * (out[sga, i] + out[sga, i + 1] + gprev + g)
-            gprev = g
-
-
-@numba.njit(**_HELP)
-def _ge_row(out, sga, sgb, sge, nx, inv):
-    """out[sge] = g_e/(2Δ), g_e the corner mean of g on node rows out[sga], out[sgb] (one element row)."""
-    ginv = 0.25 * inv
-    for i in range(nx - 1):
-        out[sge, i] = ginv * (out[sga, i] + out[sga, i + 1] + out[sgb, i] + out[sgb, i + 1])
-
-
-@numba.njit(inline="always")
-def _div(s, ql, qu, gl, gu, i):
-    """One component of ∇·(g_e P⁰) at node i between element rows l (below) and u (above).
-
-    With Q± = P_·x ± P_·y in rows q, q+1 and g_e/(2Δ) in rows g: the four
-    elements contribute +g Q⁺ (upper right), −g Q⁻ (upper left), +g Q⁻ (lower
-    right), −g Q⁺ (lower left) — Eq. (A.10) regrouped.
-    """
-    return (s[gu, i] * s[qu, i] - s[gu, i - 1] * s[qu + 1, i - 1]) + \
-        (s[gl, i] * s[ql + 1, i] - s[gl, i - 1] * s[ql, i - 1])
-
-
-@numba.njit(**_HELP)
-def _complete_v(vpx, vpy, r, s, ql, qu, gl, gu, sif, wx, rw, wy, rwy, left, right):
-    """v_c on node row r → wx[rw], wy[rwy] (stored precision): the partial Beeman sum vp[r]
-    plus 5Δt/12 ∇·(g_e P⁰)/f (s[sif] holds 5Δt/12f), boundary columns by their rule."""
-    nx = vpx.shape[1]
-    for i in range(1, nx - 1):
-        fi = s[sif, i]
-        wx[rw, i] = vpx[r, i] + _div(s, ql, qu, gl, gu, i) * fi
-        wy[rwy, i] = vpy[r, i] + _div(s, ql + 2, qu + 2, gl, gu, i) * fi
-    if left == MIRROR:
-        wx[rw, 0] = wx[rw, 1]
-        wy[rwy, 0] = wy[rwy, 1]
-    else:
-        wx[rw, 0] = vpx[r, 0]
-        wy[rwy, 0] = vpy[r, 0]
-    k = nx - 1
-    if right == MIRROR:
-        wx[rw, k] = wx[rw, k - 1]
-        wy[rwy, k] = wy[rwy, k - 1]
-    else:
-        wx[rw, k] = vpx[r, k]
-        wy[rwy, k] = vpy[r, k]
-
-
-@numba.njit(**_HELP)
-def _damping_row(vs, rl, rc, ru, etas, spans, sc, slx, sly):
-    """η∇²v on the node row held in ring slot rc of vs (rl below, ru above) → sc[slx], sc[sly];
-    ``etas`` is η/Δ² per column, evaluated on the column spans [a, b) of ``spans`` only
-    (those with η ≠ 0; the rows hold zeros elsewhere)."""
-    for s in range(spans.shape[0]):
-        a, b = spans[s, 0], spans[s, 1]
-        _damping_span(vs, _VX + rl, _VX + rc, _VX + ru, etas, a, b, sc, slx)
-        _damping_span(vs, _VY + rl, _VY + rc, _VY + ru, etas, a, b, sc, sly)
-
-
-@numba.njit(**_HELP)
-def _damping_span(vs, rl, rc, ru, etas, a, b, sc, sl):
-    """One component of ``_damping_row`` on columns [a, b) (one store stream: vectorises)."""
-    for i in range(a, b):
-        v = np.float64(vs[rc, i])
-        sc[sl, i] = etas[i] * (np.float64(vs[rc, i + 1]) + np.float64(vs[rc, i - 1]) + np.float64(vs[ru, i])
-                               + np.float64(vs[rl, i]) - 4.0 * v)
-
-
-@numba.njit(**_HELP)
-def _phi_row(degr_fn, kin_fn, phi0, r, sc, el, eu, vs, rv, dst, rd, sgl, sg2, sif2, srf, sge, left, right,
-             kappa, chidt, e_c, g_delta, ih2, idt, inv, ja, jb, sub, sub_on):
-    """φ_{c+1} on node row r → dst[rd] (stored precision), and g, 1/f, rate/f of it → sc rows;
-    also g_e/(2Δ) of element row r−1 → sc[sge] (node row r−1's g in sc[sgl]) and the rate G → sc[_GR].
-    Rows of the sub-stepped band [ja, jb) take φ_{c+1} from ``sub`` (row r − ja + 1, see ``_phi_substep``);
-    with ``sub_on`` the rows outside it take one step without the κ∇²φ term (``reference.phi_band``)."""
-    nx = phi0.shape[1]
-    ginv = 0.25 * inv
-    gprev = 0.0
-    inband = r >= ja and r < jb
-    rb = r - ja + 1 if inband else 0
-    kap = 0.0 if (sub_on and not inband) else kappa
-    for i in range(1, nx - 1):
-        p = np.float64(phi0[r, i])
-        g0, dg0, w0, dw0 = degr_fn(p)
-        f0, df0 = kin_fn(g0, dg0, g_delta)
-        e_node = 0.25 * (sc[el, i - 1] + sc[el, i] + sc[eu, i - 1] + sc[eu, i])
-        lap = (np.float64(phi0[r, i + 1]) + np.float64(phi0[r, i - 1]) + np.float64(phi0[r + 1, i])
-               + np.float64(phi0[r - 1, i]) - 4.0 * p) * ih2
-        vx = np.float64(vs[_VX + rv, i])
-        vy = np.float64(vs[_VY + rv, i])
-        G = kap * lap - dg0 * e_node - dw0 * e_c + 0.5 * df0 * (vx * vx + vy * vy)
-        pn = p + chidt * G
-        pn = p if pn > p else pn  # irreversibility
-        pn = pn if pn > 0.0 else 0.0  # and φ ≥ 0 (see reference.py)
-        dst[rd, i] = sub[rb, i] if inband else pn
-        sc[_GR, i] = G
-        g, dg, w, dw = degr_fn(np.float64(dst[rd, i]))
-        f, df = kin_fn(g, dg, g_delta)
-        fi = 1.0 / f
-        sc[sg2, i] = g
-        sc[sif2, i] = fi
-        sc[srf, i] = (f - f0) * idt * fi
-        # element i−1: its upper-right node's g is this iteration's, the upper-left one the
-        # last iteration's (element 0, whose upper-left node is a boundary node, is redone below)
-        sc[sge, i - 1] = ginv * (sc[sgl, i - 1] + sc[sgl, i] + gprev + g)
-        gprev = g
-    dst[rd, 0] = dst[rd, 1] if left == MIRROR else phi0[r, 0]
-    dst[rd, nx - 1] = dst[rd, nx - 2] if right == MIRROR else phi0[r, nx - 1]
-    for i in (0, nx - 1):
-        g, dg, w, dw = degr_fn(np.float64(dst[rd, i]))
-        sc[sg2, i] = g
-    for i in (0, nx - 2):
-        sc[sge, i] = ginv * (sc[sgl, i] + sc[sgl, i + 1] + sc[sg2, i] + sc[sg2, i + 1])
-
-
-@numba.njit(fastmath={"reassoc"}, **_HELP)
-def _dissipation(phi1, phi0, r, sc):
-    """Σ_interior G (phi1[r] − phi0[r]) (G in sc[_GR]): the energy the φ update released, h² aside —
-    (Δφ)²/(χΔt) where no clamp acts, and consistent where the φ ≥ 0 clamp does. A vectorised sum
-    (reassociated, but in an order that depends only on the row length, so every block computes a
-    row's sum identically)."""
-    s = 0.0
-    for i in range(1, phi0.shape[1] - 1):
-        s += sc[_GR, i] * (np.float64(phi1[r, i]) - np.float64(phi0[r, i]))
-    return s
-
-
-@numba.njit(fastmath={"nnan", "reassoc"}, **_HELP)
-def _row_min(a, r):
-    """min of row r of a (all columns), for the next step's sub-stepped band."""
-    m = 1.0
-    for i in range(a.shape[1]):
-        v = np.float64(a[r, i])
-        m = v if v < m else m
-    return m
-
-
-@numba.njit(**_HELP)
-def _first_force(sc, ql, qu, gl, gu, sif2, srf, vs, rv, ux0, uy0, ax, ay, ux1, uy1, vx1, vy1, j, left, right,
-                 dt, dt6, dt12):
-    """Node row j: a_c (first force) → a, u_{c+1} → u1, the partial Beeman sum of v_{c+1} → v1."""
-    nx = ux0.shape[1]
-    for i in range(1, nx - 1):
-        fi = sc[sif2, i]
-        rf = sc[srf, i]
-        vx = np.float64(vs[_VX + rv, i])
-        vy = np.float64(vs[_VY + rv, i])
-        # ã − ∇·(g_e P⁰(u_{c+1}))/f: the part of step c's second acceleration known now
-        tx = sc[_LX, i] - rf * vx
-        ty = sc[_LY, i] - rf * vy
-        anx = _div(sc, ql, qu, gl, gu, i) * fi + tx
-        any_ = _div(sc, ql + 2, qu + 2, gl, gu, i) * fi + ty
-        apx = np.float64(ax[j, i])
-        apy = np.float64(ay[j, i])
-        ux1[j, i] = np.float64(ux0[j, i]) + vx * dt + (4.0 * anx - apx) * dt6
-        uy1[j, i] = np.float64(uy0[j, i]) + vy * dt + (4.0 * any_ - apy) * dt6
-        vx1[j, i] = vx + (5.0 * tx + 8.0 * anx - apx) * dt12
-        vy1[j, i] = vy + (5.0 * ty + 8.0 * any_ - apy) * dt12
-        ax[j, i] = anx
-        ay[j, i] = any_
-    k = nx - 1
-    cx, cy = _VX + rv, _VY + rv
-    if left == MIRROR:
-        ux1[j, 0] = ux1[j, 1]
-        uy1[j, 0] = uy1[j, 1]
-        vx1[j, 0] = vx1[j, 1]
-        vy1[j, 0] = vy1[j, 1]
-        ax[j, 0] = ax[j, 1]
-        ay[j, 0] = ay[j, 1]
-    else:
-        ux1[j, 0] = ux0[j, 0]
-        uy1[j, 0] = uy0[j, 0]
-        vx1[j, 0] = vs[cx, 0]
-        vy1[j, 0] = vs[cy, 0]
-    if right == MIRROR:
-        ux1[j, k] = ux1[j, k - 1]
-        uy1[j, k] = uy1[j, k - 1]
-        vx1[j, k] = vx1[j, k - 1]
-        vy1[j, k] = vy1[j, k - 1]
-        ax[j, k] = ax[j, k - 1]
-        ay[j, k] = ay[j, k - 1]
-    else:
-        ux1[j, k] = ux0[j, k]
-        uy1[j, k] = uy0[j, k]
-        vx1[j, k] = vs[cx, k]
-        vy1[j, k] = vs[cy, k]
-
-
-@numba.njit(**_HELP)
-def _copy_row(src, r, dst, rd):
-    for i in range(src.shape[1]):
-        dst[rd, i] = src[r, i]
-
-
-# --- sweeps -------------------------------------------------------------------
-
-@numba.njit(**_OPTS)
-def _sweep(energy_fn, stress_fn, degr_fn, kin_fn,
-           phi0, ux0, uy0, vx0, vy0, ax, ay,
-           phi1, ux1, uy1, vx1, vy1,
-           etas, spans, left, right, dt, h, kappa, chi, e_c, g_delta, j_min,
-           second, nblocks, scratch, scratch_s, red, ja, jb, sub, sub_red, rmin, sub_on):
-    """One sweep: (φ_c, u_c, v_c partial if ``second`` else complete, a_{c−1})
-    → (φ_{c+1}, u_{c+1}, v_{c+1} partial, a_c in place); red[r] = Σ_row G Δφ; rmin[r] = min_row φ_{c+1}.
-    Node rows [ja, jb) take φ_{c+1} from ``sub`` and their Σ G Δφ from ``sub_red`` (``_phi_substeps``)."""
-    ny, nx = phi0.shape
-    nint = ny - 2
-    inv = 0.5 / h
-    ih2 = 1.0 / (h * h)
-    chidt = chi * dt
-    idt = 1.0 / dt
-    dt6 = dt * dt / 6.0
-    dt12 = dt / 12.0
-    c5 = 5.0 * dt / 12.0
-    for b in prange(nblocks):
-        if b == 0:
-            for src, dst in ((phi0, phi1), (ux0, ux1), (uy0, uy1), (vx0, vx1), (vy0, vy1)):
-                _copy_row(src, 0, dst, 0)
-                _copy_row(src, ny - 1, dst, ny - 1)
-            red[0] = 0.0
-            red[ny - 1] = 0.0
-            rmin[0] = _row_min(phi1, 0)
-            rmin[ny - 1] = _row_min(phi1, ny - 1)
-        j0 = 1 + (b * nint) // nblocks
-        j1 = 1 + ((b + 1) * nint) // nblocks
-        if j0 >= j1:
-            continue
-        sc = scratch[b]
-        ss = scratch_s[b]
-        for i in range(nx):
-            sc[_LX, i] = 0.0
-            sc[_LY, i] = 0.0
-        # prologue: g(φ_c) on node rows j0−2, j0−1; element row j0−2. (g(φ_c) and g_e(φ_c) are only
-        # used by the second force, i.e. when ``second``; computing them always keeps one code path.)
-        if j0 - 2 >= 0:
-            m = j0 - 2
-            _g_row(degr_fn, kin_fn, phi0, m, g_delta, sc, _G1 + m % 2, _IF1 + m % 2, c5)
-            _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux0, uy0, phi0, m, inv, j_min, g_delta, c5, sc,
-                      _E + m % 2, _Q + 4 * (m % 3), _G1 + m % 2, _G1 + (m + 1) % 2, _IF1 + (m + 1) % 2,
-                      _GE1 + m % 2, True, True)
-        else:
-            _g_row(degr_fn, kin_fn, phi0, 0, g_delta, sc, _G1, _IF1, c5)
-        for k in range(j0 - 1, j1 + 1):
-            # 1. e, P⁰ of element row k, g(φ_c) on node row k+1, g_e(φ_c) of element row k
-            if k <= ny - 2:
-                _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux0, uy0, phi0, k, inv, j_min, g_delta, c5,
-                          sc, _E + k % 2, _Q + 4 * (k % 3), _G1 + k % 2, _G1 + (k + 1) % 2, _IF1 + (k + 1) % 2,
-                          _GE1 + k % 2, True, True)
-            # 2. complete v_c on node row k, then η∇²v_c on row k−1
-            rv = k % 3
-            if second and k >= 1 and k <= ny - 2:
-                _complete_v(vx0, vy0, k, sc, _Q + 4 * ((k - 1) % 3), _Q + 4 * (k % 3), _GE1 + (k - 1) % 2,
-                            _GE1 + k % 2, _IF1 + k % 2, ss, _VX + rv, ss, _VY + rv, left, right)
-            else:
-                _copy_row(vx0, k, ss, _VX + rv)
-                _copy_row(vy0, k, ss, _VY + rv)
-            if k >= j0 + 1:
-                _damping_row(ss, (k - 2) % 3, (k - 1) % 3, rv, etas, spans, sc, _LX, _LY)
-            # 3. φ_{c+1} on node row k, with g, 1/f and rate/f of it; 4. g_e(φ_{c+1}) of element row k−1
-            q = k % 2
-            ql = (k - 1) % 2
-            if k >= 1 and k <= ny - 2:
-                own = k >= j0 and k < j1
-                dst, rd = (phi1, k) if own else (ss, _PH)
-                # (at k = j0 − 1 the g_e of element row j0 − 2 comes out meaningless, and unused:
-                # that ring slot is overwritten at k = j0 + 1 before the first force reads it)
-                _phi_row(degr_fn, kin_fn, phi0, k, sc, _E + ql, _E + q, ss, rv, dst, rd, _G2 + ql, _G2 + q,
-                         _IF2 + q, _RF + q, _GE2 + ql, left, right, kappa, chidt, e_c, g_delta, ih2, idt, inv,
-                         ja, jb, sub, sub_on)
-                if own:
-                    red[k] = sub_red[k - ja] if (k >= ja and k < jb) else _dissipation(phi1, phi0, k, sc)
-                    rmin[k] = _row_min(phi1, k)
-            else:
-                _g_row(degr_fn, kin_fn, phi0, k, g_delta, sc, _G2 + q, _IF2 + q, 1.0)
-                if k >= j0:
-                    _ge_row(sc, _G2 + ql, _G2 + q, _GE2 + ql, nx, inv)
-            # 5. node row k−1: first force, a_c, u_{c+1}, partial v_{c+1}
-            if k >= j0 + 1:
-                j = k - 1
-                _first_force(sc, _Q + 4 * ((j - 1) % 3), _Q + 4 * (j % 3), _GE2 + (j - 1) % 2, _GE2 + j % 2,
-                             _IF2 + j % 2, _RF + j % 2, ss, j % 3, ux0, uy0, ax, ay, ux1, uy1, vx1, vy1, j,
-                             left, right, dt, dt6, dt12)
-
-
-@numba.njit(**_OPTS)
-def _finish(energy_fn, stress_fn, degr_fn, kin_fn, phi, ux, uy, vx, vy, left, right, dt, h, g_delta, j_min,
-            nblocks, scratch):
-    """Complete the partial v in place: v += 5Δt/12 ∇·(g_e(φ) P⁰(u))/f(φ) (as step 2 of ``_sweep``)."""
-    ny, nx = phi.shape
-    nint = ny - 2
-    inv = 0.5 / h
-    c5 = 5.0 * dt / 12.0
-    for b in prange(nblocks):
-        j0 = 1 + (b * nint) // nblocks
-        j1 = 1 + ((b + 1) * nint) // nblocks
-        if j0 >= j1:
-            continue
-        sc = scratch[b]
-        r = j0 - 1
-        _g_row(degr_fn, kin_fn, phi, r, g_delta, sc, _G1 + r % 2, _IF1 + r % 2, c5)
-        for r in range(j0, j1 + 1):
-            m = r - 1
-            _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux, uy, phi, m, inv, j_min, g_delta, c5, sc, 0,
-                      _Q + 4 * (m % 3), _G1 + m % 2, _G1 + r % 2, _IF1 + r % 2, _GE1 + m % 2, False, True)
-            if r >= j0 + 1:
-                j = r - 1
-                _complete_v(vx, vy, j, sc, _Q + 4 * ((j - 1) % 3), _Q + 4 * (j % 3), _GE1 + (j - 1) % 2,
-                            _GE1 + j % 2, _IF1 + j % 2, vx, j, vy, j, left, right)
-
-
-@numba.njit(**_OPTS)
-def _phi_prepare(energy_fn, stress_fn, degr_fn, kin_fn, phi, ux, uy, vx, vy, ja, jb, left, right, dt, h, g_delta,
-                 j_min, second, nblocks, scratch, be, bvx, bvy):
-    """Frozen inputs of the φ sub-steps on the band [ja, jb): e at the nodes (mean of the four elements'
-    e(F(u_c))) → be, and v_c complete (the partial Beeman sum finished as in ``_finish`` when ``second``)
-    → bvx, bvy; band row r is row r − ja of these arrays."""
-    nx = phi.shape[1]
-    n = jb - ja
-    inv = 0.5 / h
-    c5 = 5.0 * dt / 12.0
-    for b in prange(nblocks):
-        r0 = ja + (b * n) // nblocks
-        r1 = ja + ((b + 1) * n) // nblocks
-        if r0 >= r1:
-            continue
-        sc = scratch[b]
-        m = r0 - 1
-        _g_row(degr_fn, kin_fn, phi, m, g_delta, sc, _G1 + m % 2, _IF1 + m % 2, c5)
-        _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux, uy, phi, m, inv, j_min, g_delta, c5, sc, _E + m % 2,
-                  _Q + 4 * (m % 3), _G1 + m % 2, _G1 + (m + 1) % 2, _IF1 + (m + 1) % 2, _GE1 + m % 2, True, True)
-        for r in range(r0, r1):
-            _elem_row(energy_fn, stress_fn, degr_fn, kin_fn, ux, uy, phi, r, inv, j_min, g_delta, c5, sc, _E + r % 2,
-                      _Q + 4 * (r % 3), _G1 + r % 2, _G1 + (r + 1) % 2, _IF1 + (r + 1) % 2, _GE1 + r % 2, True, True)
-            el, eu = _E + (r - 1) % 2, _E + r % 2
-            lr = r - ja
-            for i in range(1, nx - 1):
-                be[lr, i] = 0.25 * (sc[el, i - 1] + sc[el, i] + sc[eu, i - 1] + sc[eu, i])
-            if second:
-                _complete_v(vx, vy, r, sc, _Q + 4 * ((r - 1) % 3), _Q + 4 * (r % 3), _GE1 + (r - 1) % 2,
-                            _GE1 + r % 2, _IF1 + r % 2, bvx, lr, bvy, lr, left, right)
-            else:
-                _copy_row(vx, r, bvx, lr)
-                _copy_row(vy, r, bvy, lr)
-
-
-@numba.njit(fastmath={"reassoc"}, **_HELP)
-def _band_dissipation(gb, dst, src, lr):
-    """Σ_interior G (dst[lr] − src[lr]) of a band row, G in gb[lr − 1] (vectorised, order fixed by nx)."""
-    s = 0.0
-    for i in range(1, src.shape[1] - 1):
-        s += gb[lr - 1, i] * (np.float64(dst[lr, i]) - np.float64(src[lr, i]))
-    return s
-
-
-@numba.njit(**_OPTS)
-def _phi_substep(degr_fn, kin_fn, src, dst, be, bvx, bvy, gb, left, right, kappa, chidt, e_c, g_delta, ih2, red):
-    """One forward-Euler φ sub-step (irreversibility, φ ≥ 0) on the band: src, dst hold node rows
-    ja − 1 … jb (the first and last are held at φ_c); red[r − ja] += Σ_row G Δφ (G kept in gb)."""
-    nb, nx = src.shape[0] - 2, src.shape[1]
-    for lr in prange(1, nb + 1):
-        for i in range(1, nx - 1):
-            p = np.float64(src[lr, i])
-            g0, dg0, w0, dw0 = degr_fn(p)
-            f0, df0 = kin_fn(g0, dg0, g_delta)
-            lap = (np.float64(src[lr, i + 1]) + np.float64(src[lr, i - 1]) + np.float64(src[lr + 1, i])
-                   + np.float64(src[lr - 1, i]) - 4.0 * p) * ih2
-            vx = np.float64(bvx[lr - 1, i])
-            vy = np.float64(bvy[lr - 1, i])
-            G = kappa * lap - dg0 * be[lr - 1, i] - dw0 * e_c + 0.5 * df0 * (vx * vx + vy * vy)
-            pn = p + chidt * G
-            pn = p if pn > p else pn
-            dst[lr, i] = pn if pn > 0.0 else 0.0
-            gb[lr - 1, i] = G
-        red[lr - 1] += _band_dissipation(gb, dst, src, lr)
-        dst[lr, 0] = dst[lr, 1] if left == MIRROR else src[lr, 0]
-        dst[lr, nx - 1] = dst[lr, nx - 2] if right == MIRROR else src[lr, nx - 1]
-
+from ..model import ModelParameters
+from .cache import kernel_module
+from .common import Boundaries, Grid, State, StepConstants, band_from_row_minima
+from .cpu_kernels import _NR, _NRS
 
 def _nonzero_spans(eta: np.ndarray) -> np.ndarray:
     """Column spans [a, b) of interior columns (1 … nx−2) where η ≠ 0, shape (m, 2)."""
@@ -562,9 +102,9 @@ class CpuStepper:
         self.phi_substeps = int(phi_substeps)
         self.boundaries = boundaries or Boundaries()
         self.const = StepConstants.from_params(params, grid.spacing, dt)
-        self.fns = tuple(_numpy_error_model(f) for f in (
-            ENERGIES[params.energy].energy, ENERGIES[params.energy].stress,
-            DEGRADATIONS[params.degradation].fn, KINETICS[params.kinetic].fn))
+        # the kernels of this physics combination, compiled once per machine (dynfrac.kernels.cache)
+        self.kernels = kernel_module("cpu_kernels", energy=params.energy, degradation=params.degradation,
+                                     kinetic=params.kinetic)
         self.damping = np.zeros(grid.nx) if damping is None else damping
         self.nblocks = nblocks or default_blocks(grid.ny)
         self._spare: dict | None = None
@@ -617,7 +157,7 @@ class CpuStepper:
         returns (rows ja − 1 … jb of it, per-row Σ G Δφ)."""
         c = self.const
         left, right = self.boundaries.codes
-        en, st, dg, kn = self.fns
+        k_ = self.kernels
         nb, nx = jb - ja, s.phi.shape[1]
         key = (nb, nx, s.dtype)
         if getattr(self, "_band_key", None) != key:
@@ -626,7 +166,7 @@ class CpuStepper:
                           np.empty((nb + 2, nx), s.dtype), np.empty((nb + 2, nx), s.dtype), np.zeros(nb),
                           np.empty((nb, nx)))
         be, bvx, bvy, a, b, bred, gb = self._band
-        _phi_prepare(en, st, dg, kn, s.phi, s.ux, s.uy, s.vx, s.vy, ja, jb, left, right, c.dt, c.spacing, c.g_delta,
+        k_._phi_prepare(s.phi, s.ux, s.uy, s.vx, s.vy, ja, jb, left, right, c.dt, c.spacing, c.g_delta,
                      c.j_min, second, min(self.nblocks, nb), self._buffers(s)[1][0], be, bvx, bvy)
         a[...] = s.phi[ja - 1:jb + 1]
         b[0], b[-1] = a[0], a[-1]
@@ -634,7 +174,7 @@ class CpuStepper:
         k = self.phi_substeps
         chidt = c.chi * c.dt / k
         for _ in range(k):
-            _phi_substep(dg, kn, a, b, be, bvx, bvy, gb, left, right, c.kappa, chidt, c.e_c, c.g_delta,
+            k_._phi_substep(a, b, be, bvx, bvy, gb, left, right, c.kappa, chidt, c.e_c, c.g_delta,
                          1.0 / (c.spacing * c.spacing), bred)
             a, b = b, a
         return a, bred
@@ -648,7 +188,7 @@ class CpuStepper:
             raise ValueError(f"state shape {s.phi.shape} does not match the grid {self.grid.shape}")
         c = self.const
         left, right = self.boundaries.codes
-        en, st, dg, kn = self.fns
+        k_ = self.kernels
         sp, (scr, scr_s, red) = self._buffers(s)
         h2 = c.spacing * c.spacing
         etas, spans = self._damping_terms()
@@ -664,7 +204,7 @@ class CpuStepper:
                     if band is not None:
                         ja, jb = band
                         sub, sub_red = self._substeps(s, ja, jb, n > 0)
-                _sweep(en, st, dg, kn, s.phi, s.ux, s.uy, s.vx, s.vy, s.ax, s.ay,
+                k_._sweep(s.phi, s.ux, s.uy, s.vx, s.vy, s.ax, s.ay,
                        sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"], etas, spans, left, right,
                        c.dt, c.spacing, c.kappa, c.chi, c.e_c, c.g_delta, c.j_min, n > 0, self.nblocks,
                        scr, scr_s, red, ja, jb, sub, sub_red, rmin, self.phi_substeps > 1)
@@ -674,6 +214,6 @@ class CpuStepper:
                 done += 1
         finally:
             if done:  # v of the last step taken is still the partial Beeman sum: complete it
-                _finish(en, st, dg, kn, s.phi, s.ux, s.uy, s.vx, s.vy, left, right, c.dt, c.spacing, c.g_delta,
+                k_._finish(s.phi, s.ux, s.uy, s.vx, s.vy, left, right, c.dt, c.spacing, c.g_delta,
                         c.j_min, self.nblocks, scr)
         return s

@@ -55,7 +55,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..kernels.common import MIRROR, Boundaries, Grid
-from ..kernels.pointwise import stress_on
+from ..kernels.pointwise import pointwise_module, stress_on
 from ..kernels.reference import corner_mean, divergence, element_F
 from ..model import DEGRADATIONS, ENERGIES, ModelParameters
 
@@ -90,34 +90,6 @@ def _scatter_probe(data, pos, rpx, rpy, rmx, rmy, two_h, comp, cj, ci):  # pragm
             if p >= 0:
                 data[p, 0, comp] = (rpx[y, x] - rmx[y, x]) / two_h
                 data[p, 1, comp] = (rpy[y, x] - rmy[y, x]) / two_h
-
-
-@numba.njit(cache=False)  # takes the stress dispatcher as an argument: compiled once per process
-def _fused_force(stress, ux, uy, g_e, h, j_min, P, fx, fy):  # pragma: no cover - compiled
-    """∇·(g_e P(F(u))) at interior nodes in one pass, operation for operation as
-    ``element_F`` → ``stress_on`` → ``g_e·P`` → ``divergence`` (so bit for bit the same)."""
-    ny, nx = ux.shape
-    inv = 0.5 / h
-    for j in range(ny - 1):
-        for i in range(nx - 1):
-            dxx = (ux[j, i + 1] - ux[j, i]) + (ux[j + 1, i + 1] - ux[j + 1, i])
-            dxy = (ux[j + 1, i] - ux[j, i]) + (ux[j + 1, i + 1] - ux[j, i + 1])
-            dyx = (uy[j, i + 1] - uy[j, i]) + (uy[j + 1, i + 1] - uy[j + 1, i])
-            dyy = (uy[j + 1, i] - uy[j, i]) + (uy[j + 1, i + 1] - uy[j, i + 1])
-            a, b, c, d = stress(1.0 + dxx * inv, dxy * inv, dyx * inv, 1.0 + dyy * inv, j_min)
-            g = g_e[j, i]
-            P[0, j, i] = g * a
-            P[1, j, i] = g * b
-            P[2, j, i] = g * c
-            P[3, j, i] = g * d
-    for j in range(ny - 2):
-        for i in range(nx - 2):
-            dx = P[0, j + 1, i + 1] - P[0, j + 1, i] + P[0, j, i + 1] - P[0, j, i]
-            dy = P[1, j + 1, i + 1] - P[1, j, i + 1] + P[1, j + 1, i] - P[1, j, i]
-            fx[j, i] = (dx + dy) * inv
-            dx = P[2, j + 1, i + 1] - P[2, j + 1, i] + P[2, j, i + 1] - P[2, j, i]
-            dy = P[3, j + 1, i + 1] - P[3, j, i + 1] + P[3, j + 1, i] - P[3, j, i]
-            fy[j, i] = (dx + dy) * inv
 
 
 def _peak_rss_bytes() -> int:
@@ -222,7 +194,7 @@ class ForceBalance:
             if self._P is None:
                 self._P = np.empty((4,) + self.g_e.shape)
             fx, fy = np.empty(self.ni), np.empty(self.ni)
-            _fused_force(self.energy.stress, ux, uy, self.g_e, float(self.grid.spacing),
+            pointwise_module(self.energy.name).fused_force(ux, uy, self.g_e, float(self.grid.spacing),
                          float(self.params.j_min), self._P, fx, fy)
             return fx, fy
         F = element_F(ux, uy, self.grid.spacing)
