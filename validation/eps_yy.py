@@ -179,8 +179,9 @@ def figure(grid, prof, mean, info, lefm, strain, path: Path, title: str):
             ax.set_ylim(lo - 0.3 * (hi - lo) - 1e-3, min(hi, strain * 3) + 0.2 * (hi - lo))
             ax.set_title("zoom", fontsize=9)
         else:
-            ax.set_title(title, fontsize=9)
+            ax.set_title("whole profile", fontsize=9)
             ax.legend(fontsize=7, loc="upper right")
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=120, metadata={"Software": None})
     plt.close(fig)
@@ -215,13 +216,22 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", type=Path, default=RUNS)
     ap.add_argument("--width", type=float, default=None, help="strip width W (default 2H)")
     ap.add_argument("--tag", default="", help="suffix of the output files (eps_yy<TAG>.png, eps_yy<TAG>_results.json)")
+    ap.add_argument("--from-run", type=Path, default=None, help="measure this existing run directory instead")
     a = ap.parse_args(argv)
     if a.replot is not None:
         print(replot(a.replot))
         return 0
-    doc = strip_doc(a.load, a.height, a.width or 2.0 * a.height, a.max_time, a.threads)
-    out = a.runs / f"eps_yy_H{a.height:g}_W{a.load:g}"
-    wall = run(doc, out)
+    if a.from_run is not None:  # measure a run made elsewhere (e.g. a paper-size oscillation run)
+        import tomllib
+
+        out = a.from_run
+        doc = tomllib.loads((out / "config.toml").read_text())
+        wall = json.loads((out / "summary.json").read_text()).get("wall_seconds_total")
+        a.load = doc["loading"]["w_over_gamma0"]
+    else:
+        doc = strip_doc(a.load, a.height, a.width or 2.0 * a.height, a.max_time, a.threads)
+        out = a.runs / f"eps_yy_H{a.height:g}_W{a.load:g}"
+        wall = run(doc, out)
     setup, params, ts, vc, grid, prof, info, skipped = measure(out)
     from dynfrac.analysis import analyze_run, json_safe
     from dynfrac.io import atomic_write_json
