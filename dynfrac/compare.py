@@ -148,7 +148,7 @@ def compare_runs(runs, out: str | Path | None = None) -> Path:
     ax_v.set(xlabel="d/H (crack advance / strip height)", ylabel="v/c_s",
              title="tip speed (1 ξ/c_s window)")
     ax_v.set_ylim(bottom=0.0)
-    ax_g.set(xlabel="v/c_s", ylabel="Γ/Γ0",
+    ax_g.set(xlabel="v/c_s", ylabel=r"$\Gamma/\Gamma_0$",
              title=r"$\Gamma(v)$: centred runs, J-integral; strip runs (■), steady state $\Gamma = \mathcal{W}$")
     ax_g.title.set_fontsize(9)
     if not any_gamma:
