@@ -125,12 +125,25 @@ def measure(run: Path) -> dict:
                     r = float(np.sqrt(np.mean((_damped(s, *p) - yk) ** 2)))
                     if p[2] > 0 and (best is None or r < best[0]):
                         best = (r, p)
+            # recovery: after the peak deflection, the distance at which |δy| stays below 10 % of it for 5ξ
+            mk = (s_all >= 0.0) & (s_all <= 150.0)
+            sk, yk_all = s_all[mk], np.abs(dy[mk] - np.median(dy[m]))
+            jpk = int(np.argmax(yk_all))
+            peak = float(yk_all[jpk])
+            below = yk_all < 0.1 * peak
+            n5 = int(5.0 / DX)
+            rec = None
+            for q in range(jpk, below.size - n5):
+                if below[q:q + n5].all():
+                    rec = float(sk[q])
+                    break
             if best is not None:
                 r, p = best
                 kick = {"t_kick": float(kt), "x_kick": xk, "amplitude_kick": float(_get(cfg, "setup", "kick_amplitude", 0.01)),
                         "A0": float(abs(p[0])), "sigma_per_xi": float(p[1]), "wavelength": float(p[2]),
                         "fit_rms": r, "response_max_abs": float(np.max(np.abs(yk))),
-                        "decay_length": float(-1.0 / p[1]) if p[1] < 0 else None}
+                        "decay_length": float(-1.0 / p[1]) if p[1] < 0 else None,
+                        "peak_deflection": peak, "peak_at": float(sk[jpk]), "recovery_distance": rec}
     from dynfrac.analysis import analyze_run
 
     try:
@@ -149,7 +162,8 @@ def measure(run: Path) -> dict:
         "run": run.name, "energy": _get(cfg, "model", "energy", "neo-hookean"),
         "degradation": _get(cfg, "model", "degradation", "kkl"), "height": H, "width": W,
         "w_over_gamma0": _get(cfg, "loading", "w_over_gamma0"), "g_delta": summ["model"]["g_delta"],
-        "noise": _get(cfg, "setup", "noise", 1e-6),
+        "noise": _get(cfg, "setup", "noise", 1e-6), "spacing": float(_get(cfg, "grid", "spacing", 0.2)),
+        "behind_tip": float(_get(cfg, "damping", "behind_tip", 20.0)), "eta": float(_get(cfg, "damping", "eta", 0.05)),
         "dt": summ["time_step"]["dt"], "phi_substeps": summ["time_step"]["phi_substeps"],
         "state": state, "status": summ["status"], "reason": summ["reason"],
         "d_over_H": float(d[-1]), "travel": float(x[-1] - x[0]), "t": float(t[-1]),
@@ -163,9 +177,18 @@ def measure(run: Path) -> dict:
     }
 
 
+NAMES = {"height": "H = {:g}ξ", "w_over_gamma0": "W/Γ0 = {:g}", "g_delta": "g_δ = {:g}", "noise": "noise {:g}ξ",
+         "spacing": "Δ = {:g}ξ", "dt": "Δt = {:.3g}", "behind_tip": "wake damping from {:g}ξ"}
+
+
+def differing(results, keys=tuple(NAMES)) -> tuple:
+    """The keys whose values differ within ``results`` (what a legend must show)."""
+    return tuple(k for k in keys if len({r.get(k) for r in results}) > 1)
+
+
 def label(r: dict, keys=("height", "w_over_gamma0", "g_delta")) -> str:
-    names = {"height": "H = {:g}ξ", "w_over_gamma0": "W/Γ0 = {:g}", "g_delta": "g_δ = {:g}", "noise": "noise {:g}ξ"}
-    out = [names[k].format(r[k]) for k in keys if r.get(k) is not None]
+    out = [("no wake damping" if k == "behind_tip" and r[k] == 0 else NAMES[k].format(r[k]))
+           for k in keys if r.get(k) is not None]
     if r.get("kick"):
         out.append("kicked")
     return ", ".join(out)
@@ -222,9 +245,9 @@ def figure_kicks(results: list[dict], path: Path) -> None:
         m = (s > -30) & (s < 200)
         ax.plot(s[m], S["dy"][m], lw=0.7, color="C0", label="δy (tip path)")
         f = (s >= 3) & (s <= 150)
-        env = K["A0"] * np.exp(K["sigma_per_xi"] * s[f])
-        ax.plot(s[f], env, "k--", lw=0.8, label=f"fit envelope: σ = {K['sigma_per_xi']:.3g}/ξ, λ = {K['wavelength']:.1f}ξ")
-        ax.plot(s[f], -env, "k--", lw=0.8)
+        if K.get("recovery_distance") is not None:
+            ax.axvline(K["recovery_distance"], color="k", ls="--", lw=0.8,
+                       label=f"|δy| < 10 % of the peak {K['peak_deflection']:.2f}ξ from {K['recovery_distance']:.1f}ξ on")
         ax.axvline(0, color="r", lw=0.8, label=f"kick, v_y ≤ {K['amplitude_kick']:g} $c_s$")
         ax.set(xlabel="distance after the kick (ξ)", ylabel="δy (ξ)", title=label(r))
         ax.legend(fontsize=7)
@@ -250,6 +273,10 @@ def main(argv) -> int:
     if kkl:
         figure_overview(kkl, HERE / "size_scan_kkl.png", "KKL neo-Hookean, W/Γ0 = 2.5, W = 2H: the size scan",
                         ("height", "g_delta"))
+    iso = sorted([r for r in results if r["energy"] == "linear" and r["height"] == 60], key=lambda r: r["run"])
+    if len(iso) > 1:
+        figure_overview(iso, HERE / "isolation_H60.png", "ℓ = 0, modified, W = H = 60ξ: one suspect changed per run",
+                        differing(iso) or ("w_over_gamma0",))
     figure_kicks(results, HERE / "kick_response.png")
     clean = [{k: v for k, v in r.items() if k != "_series"} for r in results]
     (HERE / "results.json").write_text(json.dumps(clean, indent=1))
