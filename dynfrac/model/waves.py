@@ -141,7 +141,7 @@ def far_field_damage_warning(params, strain: float) -> str | None:
     g, dg, w, dw = (float(np.asarray(v)) for v in DEGRADATIONS[params.degradation].fn.py_func(np.float64(1.0)))
     if not dg > 0.0:
         return None
-    threshold = -dw * params.e_c / dg
+    threshold = -dw * params.ec / dg  # ec: e_c whether given or derived from gamma0
     e_far = float(uniaxial_energy_density(params.energy, strain, params.j_min))
     if not e_far > threshold:
         return None
