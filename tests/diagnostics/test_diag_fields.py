@@ -9,8 +9,7 @@ from dynfrac.diagnostics.fields import (
     nonlinear_length,
     nonlinearity_ratio,
 )
-from dynfrac.kernels.common import Grid, State
-from dynfrac.kernels.reference import discrete_energies
+from dynfrac.kernels.common import State
 from dynfrac.model import ModelParameters
 
 H = 0.2
@@ -51,12 +50,32 @@ def test_ratio_vanishes_for_simple_shear():
     assert np.max(np.abs(r)) < 1e-12
 
 
-def test_linear_energy_has_zero_nonlinear_length():
+def test_linear_energy_has_zero_nonlinear_length(monkeypatch):
+    """ℓ = 0 for the linear energy by the general path: ``nonlinearity_ratio`` returns zeros early when the
+    energy *is* its own linearisation (by name), so the linear energy is registered here a second time under
+    another name — then ∂e^nl/∂F = P − P_le is computed and must vanish to round-off. A ratio computed
+    against a wrong linearisation (or a wrong norm) fails here; the early return alone is not tested."""
+    from dynfrac.model import ENERGIES
+    from dynfrac.model.energies import StrainEnergy
+
+    lin = ENERGIES["linear"]
+    monkeypatch.setitem(ENERGIES, "linear-alias", StrainEnergy("linear-alias", lin.energy, lin.stress, 2.0, "linear",
+                                                                  "the linear energy under another name"))
+    alias = ModelParameters(energy="linear-alias")
     X, Y, phi, x0 = kfield_grid()
     ux, uy = lefm.williams_mode_i(X, Y, 1.6)
+    r = nonlinearity_ratio(ux, uy, alias, H)
+    assert r.shape == (X.shape[0] - 1, X.shape[1] - 1)
+    assert np.max(r) < 1e-12
+    assert nonlinear_length(ux, uy, phi, alias, H) == 0.0
     assert np.all(nonlinearity_ratio(ux, uy, LIN, H) == 0.0)
     assert nonlinear_length(ux, uy, phi, LIN, H) == 0.0
     assert nonlinear_length(ux, uy, phi, NH, H) > 1.0  # the same field is strongly nonlinear for NH
+    # the general path is not blind: an alias of the neo-Hookean energy reproduces its ratio exactly
+    nh = ENERGIES["neo-hookean"]
+    monkeypatch.setitem(ENERGIES, "nh-alias", StrainEnergy("nh-alias", nh.energy, nh.stress, 2.0, "linear-alias", ""))
+    assert np.array_equal(nonlinearity_ratio(ux, uy, ModelParameters(energy="nh-alias"), H),
+                          nonlinearity_ratio(ux, uy, NH, H))
 
 
 def test_length_is_sqrt_of_intact_area():
@@ -124,20 +143,68 @@ def test_eps_yy_ahead_of_steady_crack_sign_and_values(v, sign):
     assert np.allclose(e[m], exact, rtol=0.015)
 
 
-def test_energy_budget_matches_discrete_energies():
+def _hand_energies(phi, ux, uy, vx, vy, degradation, energy, ec=0.1, g_delta=1e-2, h=H):
+    """T, U_strain, U_grad, U_w written from SPEC §discretisation alone (explicit loops over elements)."""
+    if degradation == "kkl":
+        g = lambda p: 4 * p ** 3 - 3 * p ** 4  # noqa: E731
+        w = lambda p: 1 - g(p)  # noqa: E731
+    else:
+        g = lambda p: p ** 4  # noqa: E731
+        w = lambda p: 1 - p  # noqa: E731
+    f = lambda p: (g(p) + g_delta) / (1 + g_delta)  # noqa: E731
+    ny, nx = phi.shape
+    T = sum(0.5 * f(phi[j, i]) * (vx[j, i] ** 2 + vy[j, i] ** 2) for j in range(ny) for i in range(nx)) * h * h
+    Us = 0.0
+    for j in range(ny - 1):
+        for i in range(nx - 1):
+            c = [(j, i), (j, i + 1), (j + 1, i), (j + 1, i + 1)]
+            dx = lambda a: ((a[j, i + 1] - a[j, i]) + (a[j + 1, i + 1] - a[j + 1, i])) / (2 * h)  # noqa: E731
+            dy = lambda a: ((a[j + 1, i] - a[j, i]) + (a[j + 1, i + 1] - a[j, i + 1])) / (2 * h)  # noqa: E731
+            Fxx, Fxy, Fyx, Fyy = 1 + dx(ux), dy(ux), dx(uy), 1 + dy(uy)
+            if energy == "linear":
+                exx, eyy, exy = Fxx - 1, Fyy - 1, 0.5 * (Fxy + Fyx)
+                e = (exx + eyy) ** 2 + exx ** 2 + eyy ** 2 + 2 * exy ** 2
+            else:
+                J = Fxx * Fyy - Fxy * Fyx
+                assert J > 0.2
+                e = 0.5 * (Fxx ** 2 + Fxy ** 2 + Fyx ** 2 + Fyy ** 2 + 1 / J ** 2 - 3)
+            Us += np.mean([g(phi[k]) for k in c]) * e * h * h
+    kappa = 2 * ec
+    Ug = 0.5 * kappa * (np.sum((phi[1:] - phi[:-1]) ** 2) + np.sum((phi[:, 1:] - phi[:, :-1]) ** 2))
+    Uw = ec * h * h * sum(w(p) for p in phi.ravel())
+    return {"T": T, "U_strain": Us, "U_grad": Ug, "U_w": Uw, "U": Us + Ug + Uw}
+
+
+@pytest.mark.parametrize("energy,degradation", [("neo-hookean", "kkl"), ("linear", "modified")])
+def test_energy_budget_matches_hand_energies(energy, degradation):
+    """energy_budget (and the scheme's discrete_energies under it) against energies written independently
+    from the SPEC on a random state, and on a uniform state in closed form."""
     rng = np.random.default_rng(0)
-    ny, nx = 15, 20
+    ny, nx = 9, 12
     arrays = {k: 0.01 * rng.standard_normal((ny, nx)) for k in ("ux", "uy", "vx", "vy")}
     arrays["phi"] = rng.uniform(0.2, 1.0, (ny, nx))
+    p = ModelParameters(energy=energy, degradation=degradation, e_c=0.1, g_delta=1e-2)
+    out = energy_budget(arrays, p, H)
+    ref = _hand_energies(arrays["phi"], arrays["ux"], arrays["uy"], arrays["vx"], arrays["vy"], degradation, energy)
+    for k, val in ref.items():
+        assert out[k] == pytest.approx(val, rel=1e-12), k
+    assert out["E"] == pytest.approx(ref["T"] + ref["U"], rel=1e-12)
+    assert "total" not in out
     z = np.zeros((ny, nx))
     s = State(arrays["phi"], arrays["ux"], arrays["uy"], arrays["vx"], arrays["vy"], z, z.copy(), dissipated=0.7)
-    p = ModelParameters()
-    ref = discrete_energies(s, p, Grid(nx, ny, H))
-    out = energy_budget(arrays, p, H)
-    for k, val in ref.items():
-        assert out[k] == pytest.approx(val, rel=1e-14)
-    assert out["E"] == pytest.approx(ref["T"] + ref["U"])
-    assert "total" not in out
     out_s = energy_budget(s, p, H)
-    assert out_s["dissipated"] == 0.7 and out_s["total"] == pytest.approx(out["E"] + 0.7)
-    assert out["U"] > 0 and out["T"] > 0
+    assert out_s["dissipated"] == 0.7 and out_s["total"] == pytest.approx(ref["T"] + ref["U"] + 0.7, rel=1e-12)
+    # closed form: φ = ½ everywhere, uniform strain ε_yy = s and velocity (a, b)
+    sy, a, b = 0.03, 0.2, -0.1
+    x = np.arange(nx) * H
+    y = np.arange(ny) * H
+    X, Y = np.meshgrid(x, y)
+    half = {"phi": np.full((ny, nx), 0.5), "ux": 0 * X, "uy": sy * Y, "vx": a + 0 * X, "vy": b + 0 * X}
+    out = energy_budget(half, p, H)
+    g = 4 * 0.5 ** 3 - 3 * 0.5 ** 4 if degradation == "kkl" else 0.5 ** 4
+    w = 1 - g if degradation == "kkl" else 0.5
+    e = 2 * sy * sy if energy == "linear" else 0.5 * ((1 + sy) ** 2 + (1 + sy) ** -2 - 2)
+    assert out["T"] == pytest.approx(0.5 * (g + 1e-2) / 1.01 * (a * a + b * b) * nx * ny * H * H, rel=1e-13)
+    assert out["U_strain"] == pytest.approx(g * e * (nx - 1) * (ny - 1) * H * H, rel=1e-12)
+    assert out["U_grad"] == 0.0
+    assert out["U_w"] == pytest.approx(w * 0.1 * nx * ny * H * H, rel=1e-13)

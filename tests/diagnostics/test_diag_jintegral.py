@@ -152,19 +152,32 @@ def test_box_must_fit():
     assert b.side_x == pytest.approx(8.0) and b.side_y == pytest.approx(8.0)
 
 
-def test_gamma_from_dissipation_analytic_profile():
-    p = ModelParameters(energy="linear", e_c=0.1, beta=0.28)
+@pytest.mark.parametrize("degradation,e_c,beta,Gamma0,inv_chi", [
+    ("kkl", 0.1, 0.28, 0.2866301207, 0.056),  # Γ0 = 4·0.1·0.7165753, χ⁻¹ = 2βe_c
+    ("modified", 0.05, 2.8, 0.4 / 3.0, 0.28),  # Γ0 = 4·0.05·2/3
+])
+def test_gamma_from_dissipation_analytic_profile(degradation, e_c, beta, Gamma0, inv_chi):
+    """Γ = Γ0 + χ⁻¹ v ∫(∂_xφ)² dV against numbers typed in (not the code's own Γ0/χ): φ = ½(1 + tanh(x/w))
+    has ∫(φ')² dx = 1/(3w), per unit length in y; a linear ramp of length L has 1/L."""
+    p = ModelParameters(energy="linear", degradation=degradation, e_c=e_c, beta=beta)
     w, Ly = 1.5, 20.0
     x = np.arange(0, 60 + H / 2, H)
     y = np.arange(0, Ly + H / 2, H)
     phi = np.tile(0.5 * (1 + np.tanh((x - 30.0) / w)), (y.size, 1))
-    # ∫ (∂xφ)² dx = 1/(3w) per unit length in y; the node sum over ny rows covers ny·Δ in y
+    # the node sum over ny rows covers ny·Δ in y
     integral = y.size * H / (3 * w)
     for v in (0.4, 0.9):
         g = gamma_from_dissipation(phi, p, H, v)
-        # central differences: relative error ~ (Δ/w)²/… ≈ 0.5 % here
-        assert g - p.Gamma0 == pytest.approx(v / p.chi * integral, rel=0.01)
-    assert gamma_from_dissipation(phi, p, H, 0.0) == pytest.approx(p.Gamma0)
+        # central differences: relative error ~ (Δ/w)² ≈ 0.5 % here
+        assert g - Gamma0 == pytest.approx(inv_chi * v * integral, rel=0.01)
+        assert g == pytest.approx(Gamma0 + inv_chi * v * integral, rel=0.005)
+    assert gamma_from_dissipation(phi, p, H, 0.0) == pytest.approx(Gamma0, rel=1e-7)
+    assert gamma_from_dissipation(phi, p, H, -0.4) == pytest.approx(gamma_from_dissipation(phi, p, H, 0.4))
+    ramp = np.tile(np.clip((x - 20.0) / 10.0, 0.0, 1.0), (y.size, 1))  # ∂_xφ = 0.1 on 10ξ, kinks at nodes
+    g = gamma_from_dissipation(ramp, p, H, 0.5)
+    # the centred differences are exact on the ramp except at its two kink nodes, which see half the slope
+    # (¼ of the square): Δ Σ = 0.01 (10 − Δ) + 2 · ¼ · 0.01 Δ
+    assert g - Gamma0 == pytest.approx(inv_chi * 0.5 * y.size * H * (0.01 * 10.0 - 0.5 * 0.01 * H), rel=1e-6)
     # two fronts (e.g. the centred seed crack); the region keeps one
     two = np.minimum(phi, phi[:, ::-1])
     full = gamma_from_dissipation(two, p, H, 0.5)

@@ -123,28 +123,46 @@ def test_cpu_block_count_is_bitwise_invisible(bcs):
 
 @pytest.mark.parametrize("backend", ["reference", "cpu"])
 def test_phase_field_never_overshoots_below_zero(backend):
-    """A nearly broken band (φ = 0.02) carrying a huge strain: forward Euler alone would take φ below 0
-    in one step (χΔt g′(φ)e ≫ φ), and g(φ < 0) < 0 is a negative stiffness (a blow-up seen in a split
-    crack's wake at g_δ = 0.1). φ must stop at 0, the state stay finite, and the backends agree."""
+    """A nearly broken band (φ = 0.02) carrying a huge strain over the right half of the grid: forward Euler
+    alone would take φ below 0 in one step (χΔt g′(φ)e ≫ φ), and g(φ < 0) < 0 is a negative stiffness (a
+    blow-up seen in a split crack's wake at g_δ = 0.1). On the left half the same band is unstrained, so
+    κ∇²φ − w′e_c > 0 there: without the irreversibility clamp it would heal. Asserted of each backend on its
+    own, at every node after every step: φ ≥ 0, φ_{n+1} ≤ φ_n, and the band stays at exactly 0 where
+    strained, while unstrained band nodes do not move; the state stays finite. The cpu backend must also
+    agree with the reference."""
     params = ModelParameters(energy="linear", degradation="kkl", kinetic="g_delta", g_delta=0.1)
     s = State.zeros(GRID)
     j0 = GRID.ny // 2
+    half = GRID.nx // 2
     s.phi[...] = 1.0
     s.phi[j0 - 1:j0 + 2, :] = 0.02
     y = (np.arange(GRID.ny)[:, None] - j0) * GRID.spacing * np.ones((1, GRID.nx))
-    s.uy[...] = np.where(y > 0, 2.5, np.where(y < 0, -2.5, 0.0)) + 0.01 * y  # opening 5ξ across 2 cells
+    opening = np.where(y > 0, 2.5, np.where(y < 0, -2.5, 0.0)) + 0.01 * y  # opening 5ξ across 2 cells
+    s.uy[:, half:] = opening[:, half:]
     chi_dt = params.chi * DT
     dg = 12 * 0.02**2 - 12 * 0.02**3
     assert chi_dt * dg * 2 * (2.5 / GRID.spacing) ** 2 > 0.02  # the unclamped step would overshoot
-    ref = s.copy()
-    make_stepper("reference", params, GRID, DT, Boundaries("mirror", "mirror")).step(ref, 3)
+    # on the unstrained part the rate is positive: κ∇²φ (band centre: (1 − 0.02)·0 + …) − w′(φ) e_c > 0
+    kappa, ec = params.kappa, params.ec
+    lap_edge = (1.0 - 0.02) / GRID.spacing ** 2  # band edge rows see one intact neighbour
+    assert kappa * lap_edge + dg * ec > 0
     st = s.copy()
-    make_stepper(backend, params, GRID, DT, Boundaries("mirror", "mirror")).step(st, 3)
-    assert st.phi.min() == 0.0 and (st.phi[j0, 1:-1] == 0.0).all()
+    stepper = make_stepper(backend, params, GRID, DT, Boundaries("mirror", "mirror"))
+    prev = st.phi.copy()
+    for _ in range(3):
+        stepper.step(st, 1)
+        assert st.phi.min() >= 0.0
+        assert (st.phi <= prev).all(), float((st.phi - prev).max())
+        prev = st.phi.copy()
+    assert st.phi.min() == 0.0 and (st.phi[j0, half + 2:-1] == 0.0).all()
+    assert (st.phi[j0 - 1:j0 + 2, 1:half - 3] == 0.02).all()  # no healing on the unstrained band
     assert st.is_finite()
-    for k in FIELDS:
-        a, b = getattr(st, k), getattr(ref, k)
-        assert np.max(np.abs(a - b)) <= TOL64 * max(1.0, np.max(np.abs(b))), k
+    if backend != "reference":
+        ref = s.copy()
+        make_stepper("reference", params, GRID, DT, Boundaries("mirror", "mirror")).step(ref, 3)
+        for k in FIELDS:
+            a, b = getattr(st, k), getattr(ref, k)
+            assert np.max(np.abs(a - b)) <= TOL64 * max(1.0, np.max(np.abs(b))), k
 
 
 @pytest.mark.parametrize("band", [False, True], ids=["damaged-everywhere", "band"])

@@ -96,10 +96,39 @@ def test_unstable_dt_message_contains_computed_limit():
         p.check_time_step(0.9 * lim.dt_max * (1 + 1e-9), 0.2)
 
 
-def test_light_mass_limit_binds_for_small_g_delta():
-    p = ModelParameters(g_delta=1e-6)
+def _kick_broken_node(p, dt, steps=2000):
+    """One broken node (φ = 0, mass f_min) in a 21² intact lattice, its displacement kicked; returns the largest
+    |u_x| seen over ``steps`` steps (inf once non-finite), stopping early past 1."""
+    from dynfrac.kernels import Boundaries, Grid, State, make_stepper
+
+    grid = Grid(21, 21, 0.2)
+    s = State.zeros(grid)
+    s.phi[10, 10] = 0.0
+    s.ux[10, 10], s.uy[10, 10] = 1e-3, -0.7e-3
+    st = make_stepper("cpu", p, grid, dt, Boundaries("fixed", "fixed"), check_stability=False)
+    big = 0.0
+    for _ in range(steps // 50):
+        st.step(s, 50)
+        big = max(big, float(np.nanmax(np.abs(s.ux))), 0.0 if s.is_finite() else np.inf)
+        if big > 1.0:
+            break
+    return big
+
+
+@pytest.mark.parametrize("factor,stable", [(0.95, True), (1.05, False)])
+def test_light_mass_limit_binds_for_small_g_delta(factor, stable):
+    """g_δ = 10⁻⁶ (mass floor ≈ 10⁻⁶): the light-mass limit binds, 100 × below the elastic one, and it is
+    the true limit of the scheme — a broken node kicked in an intact lattice stays bounded at 0.95 × it and
+    blows up at 1.05 × it (not a retyped formula: the run decides). An unstable dt is refused naming it.
+    β = 1000 keeps the diffusion limit away."""
+    p = ModelParameters(g_delta=1e-6, beta=1000.0)
     lim = p.stability_limits(0.2)
     assert lim.binding() == "light_mass" and lim.light_mass < 0.01 * lim.elastic
+    big = _kick_broken_node(p, factor * lim.light_mass)
+    if stable:
+        assert big < 1e-2, big
+    else:
+        assert big > 1.0, big
     with pytest.raises(ParameterError) as info:
         p.check_time_step(8e-4, 0.2)
     msg = str(info.value)
