@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from dynfrac.analysis import analyze_run, gamma_measurements, json_safe
-from dynfrac.diagnostics.fields import nonlinear_length
 from dynfrac.diagnostics.oscillation import analyze_path
 from dynfrac.io import (
     RunDirectory,
@@ -72,8 +71,10 @@ def test_analyze_strip_run(strip_run):
     s, _ = read_checkpoint(path)
     assert an["tip"]["x"] == pytest.approx(ts["x_tip"][-1], abs=1e-12)
     cfg = RunDirectory(out).load_config()
-    p = cfg.model_params()
-    assert an["ell_full"] == pytest.approx(nonlinear_length(s.ux, s.uy, s.phi, p, 0.2))
+    assert cfg.model_params().energy == "neo-hookean"
+    # ℓ over the whole grid against an independent count written from the SPEC (not nonlinear_length)
+    assert an["ell_full"] == pytest.approx(_hand_ell(s.ux, s.uy, s.phi), abs=1e-12)
+    assert an["ell_full"] > 0.5  # 𝒲/Γ0 = 2 at H = 10ξ: a strained strip, the count is not empty
     assert 0 < an["ell"] <= an["ell_full"]
     # ε_yy ahead of the tip: the profile relaxes to the grip strain 2δ_y/H within H/2
     eps = an["eps_yy"]
@@ -94,6 +95,27 @@ def test_analyze_strip_run(strip_run):
     # the dissipation window would count the seed's frozen step, so no snapshot Γ_diss
     assert an["tip"]["x"] - 0.3 * 10.0 < 10.0 + 2.0
     assert an["gamma"]["Gamma_diss_snapshot"] is None
+
+
+def _hand_ell(ux, uy, phi, h=0.2, jmin=0.2):
+    """√(Δ² · #elements with corner-mean φ > ½ and ‖P_NH − P_le‖/‖P_le‖ > ½) from SPEC alone: element F by
+    averaged corner differences, P_NH = F − J⁻³ cof F, P_le = 2 tr ε I + 2ε (neo-Hookean strip)."""
+    def d(a, axis):
+        if axis == 1:
+            return 0.5 * ((a[:-1, 1:] - a[:-1, :-1]) + (a[1:, 1:] - a[1:, :-1])) / h
+        return 0.5 * ((a[1:, :-1] - a[:-1, :-1]) + (a[1:, 1:] - a[:-1, 1:])) / h
+    Fxx, Fxy, Fyx, Fyy = 1 + d(ux, 1), d(ux, 0), d(uy, 1), 1 + d(uy, 0)
+    J = Fxx * Fyy - Fxy * Fyx
+    intact = 0.25 * (phi[:-1, :-1] + phi[1:, :-1] + phi[:-1, 1:] + phi[1:, 1:]) > 0.5
+    assert J[intact].min() > jmin  # intact material stays in the unregularised branch
+    Jc = np.where(J > jmin, J, 1.0)
+    P = np.stack([Fxx - Fyy / Jc ** 3, Fxy + Fyx / Jc ** 3, Fyx + Fxy / Jc ** 3, Fyy - Fxx / Jc ** 3])
+    exx, eyy, exy = Fxx - 1, Fyy - 1, 0.5 * (Fxy + Fyx)
+    tr = exx + eyy
+    Pl = np.stack([2 * tr + 2 * exx, 2 * exy, 2 * exy, 2 * tr + 2 * eyy])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.sqrt(((P - Pl) ** 2).sum(0)) / np.sqrt((Pl ** 2).sum(0))
+    return float(np.sqrt((intact & (r > 0.5)).sum() * h * h))
 
 
 def test_analyze_is_idempotent(strip_run):

@@ -271,6 +271,11 @@ def slow_runs(tmp_path_factory):
     def get(degradation):
         if degradation not in runs:
             doc = gv.case_doc(degradation, 0.28, 1.1, 90.0, noise=0.0, threads=1)
+            # the validation's scheme (validation/gamma_v.md: Δt = 8e-4): case_doc leaves time.dt to the default,
+            # which is now "auto" — 17× longer steps give rows 1.1 ξ/c_s apart (every 250 steps), too coarse for
+            # the 1 ξ/c_s centred slopes (no row would be analysed), and book the dissipation 1.5× too high
+            # (validation/known_answer/README.md)
+            doc["time"] = {"dt": 8e-4, "phi_substeps": 1}
             r = gv.run_case(f"slow_{degradation}", doc, tmp_path_factory.mktemp(degradation), log=lambda m: None)
             assert r["summary"]["status"] == "finished"
             assert r["summary"]["reason"] == "crack reached the end of the box"
@@ -294,20 +299,47 @@ def test_j_integral_is_the_energy_the_crack_consumes(slow_runs, degradation):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("degradation", [
-    "kkl",
-    pytest.param("modified", marks=pytest.mark.xfail(
-        strict=True, reason="the modified set's crack runs fast even at 𝒲/Γ0 = 0.9 and its wake holds only "
-                            "≈ 0.8 Γ0 (core φ ≈ 0.2) at Δ = 0.2ξ: no slow crack, Γ < Γ0 (validation/gamma_v.md)")),
-])
+@pytest.mark.parametrize("degradation", ["kkl", "modified"])
 def test_slow_crack_j_integral_gives_gamma0(slow_runs, degradation):
-    """(a) the slow crack's J-integral (box term removed) gives Γ0 within 3 % for every box; (b) it agrees
-    with the dissipation formula within 5 % at v ≥ 0.3."""
+    """KKL: (a) the slow crack's J-integral (box term removed) gives Γ0 within 3 % for every box; (b) it agrees
+    with the dissipation formula within 5 % at v ≥ 0.3.
+
+    Modified set (g = φ⁴, w = 1 − φ): no slow crack exists at Δ = 0.2ξ and its wake is not fully broken
+    (φ_min ≈ 0.15), so 4e_cξ∫√w = Γ0 is the wrong reference (validation/gamma_v.md (a), also at Δ = 0.1ξ).
+    The right one is Γ_E, the energy the model consumes per unit growth (phase-field energy created from the
+    set's own w and |∇φ|², plus the energy dissipated): the J-integral must equal it within 3 % for every
+    box, and Γ_E itself must show the documented deficit (see ``_modified_gamma_is_the_consumed_energy``)."""
     g = slow_runs(degradation)
     ls, ag = g["low_speed"], g["agreement"]
+    if degradation == "modified":
+        _modified_gamma_is_the_consumed_energy(g)
+        return
     assert ls["n_corrected"] >= 5
     for k in ("b1", "b2", "b3"):
         assert ls["mean_Gamma_Jc_over_Gamma0"][k] == pytest.approx(1.0, abs=0.03), k
     assert ls["intercept_Gamma_Jc_over_Gamma0"] == pytest.approx(1.0, abs=0.03)
     assert ag["n_corrected"] >= 20
     assert ag["mean_Gamma_Jc_over_Gamma_diss"] == pytest.approx(1.0, abs=0.05)
+
+
+def _modified_gamma_is_the_consumed_energy(g):
+    """The modified-set expectation (validation/gamma_v.md (a), (b)): 𝒲/Γ0 = 1.1, H = 20ξ, β = 0.28.
+
+    * Γ_Jc/Γ_E = 0.98 (measured): the J-integral equals the consumed energy within 3 %, every box (b-spread of
+      Γ_Jc up to 4 %: the modified cohesive zone is long and the 6ξ box cuts it);
+    * Γ_E/Γ0 = 0.80–0.88 over v = 0.46–0.9 (measured): the wake holds 0.84–0.85 Γ0 (φ_min ≈ 0.15), so Γ_E sits
+      8–22 % *below* Γ0 — a Γ_E at Γ0 would mean a wake that is fully broken, i.e. a changed model;
+    * the crack runs fast: no row below v = 0.3 (no low-speed rows exist to test against Γ0).
+    """
+    ag, bi, ls, bins = g["agreement"], g["b_independence"], g["low_speed"], g["bins"]
+    assert ag["n_E"] >= 30
+    assert ag["mean_Gamma_Jc_over_Gamma_E"] == pytest.approx(1.0, abs=0.03)
+    for k in ("Jc_b1_over_Jc_b2", "Jc_b3_over_Jc_b2"):  # so every box is within 3 % + 5 % of Γ_E
+        assert bi[k] == pytest.approx(1.0, abs=0.05), k
+    ge = np.asarray(bins["Gamma_E_over_Gamma0"], dtype=float)
+    n = np.asarray(bins["n_E"], dtype=float)
+    ok = np.isfinite(ge) & (n > 0)
+    mean_ge = float(np.sum(ge[ok] * n[ok]) / np.sum(n[ok]))
+    assert 0.78 <= mean_ge <= 0.90, mean_ge
+    assert np.all(ge[ok] < 0.97), ge[ok]
+    assert ls["n_corrected"] == 0
