@@ -81,6 +81,12 @@ def measure(run: Path) -> dict:
     xs = np.arange(x[keep][0] + 20.0, x[keep][-1], DX)  # the seed's first 20ξ (settling) left out
     ys = np.interp(xs, x[keep], y[keep])
     dy = ys - _running_median(ys, int(MEDIAN_SPAN / DX))
+    # a tip that leaves the crack line by more than 2ξ has split (its branches run off): measure before it
+    off = np.nonzero(np.abs(ys - np.median(ys[: max(10, ys.size // 10)])) > 2.0)[0]
+    x_split = float(xs[off[0]]) if off.size else None
+    if x_split is not None:
+        cut = xs < x_split - 5.0
+        xs, ys, dy = xs[cut], ys[cut], dy[cut]
     band = _bandpass(dy, *BAND)
     env = np.abs(hilbert(band))
     noise = _bandpass(dy, *NOISE_BAND)
@@ -156,8 +162,8 @@ def measure(run: Path) -> dict:
     oscill = (growth is not None and growth >= 0 and amp_late is not None and line
               and amp_late > 0.1 * float(_get(cfg, "grid", "spacing", 0.2)))
     # the package's state is used for tip-splitting only; straight/oscillating is decided here (above)
-    split = isinstance(state, str) and "split" in state
-    state = state if split else ("oscillating" if oscill else "straight")
+    split = (isinstance(state, str) and "split" in state) or x_split is not None
+    state = "tip-split" if split else ("oscillating" if oscill else "straight")
     return {
         "run": run.name, "energy": _get(cfg, "model", "energy", "neo-hookean"),
         "degradation": _get(cfg, "model", "degradation", "kkl"), "height": H, "width": W,
@@ -170,7 +176,7 @@ def measure(run: Path) -> dict:
         "v_end": float(np.mean(v[-nwin:])), "v_max": float(np.max(v[t > 20.0])) if (t > 20).any() else None,
         "wavelength": lam_spec if oscill else None, "amplitude": amp_late if oscill else None,
         "v_c": None, "path_wavelength_late": lam_spec, "path_amplitude_late": amp_late,
-        "path_noise_floor": floor, "path_growth_per_xi": growth, "kick": kick,
+        "path_noise_floor": floor, "x_split": x_split, "path_growth_per_xi": growth, "kick": kick,
         "wall_s": summ.get("wall_seconds_total"),
         "_series": dict(t=t, x=x, y=y, v=v, d=d, xs=xs, dy=dy, band=band, centres=centres, amps=amps,
                         kk=kk, spec=spec),
@@ -249,7 +255,8 @@ def figure_kicks(results: list[dict], path: Path) -> None:
             ax.axvline(K["recovery_distance"], color="k", ls="--", lw=0.8,
                        label=f"|δy| < 10 % of the peak {K['peak_deflection']:.2f}ξ from {K['recovery_distance']:.1f}ξ on")
         ax.axvline(0, color="r", lw=0.8, label=f"kick, v_y ≤ {K['amplitude_kick']:g} $c_s$")
-        ax.set(xlabel="distance after the kick (ξ)", ylabel="δy (ξ)", title=label(r))
+        ax.set(xlabel="distance after the kick (ξ)", ylabel="δy (ξ)",
+               title=label(r, ("height", "w_over_gamma0", "g_delta", "spacing", "dt")) + f"; v = {r['v_end']:.3f} $c_s$")
         ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=100)

@@ -22,7 +22,11 @@ run ell0_H60_noise1e-2 $CFG $H60 --set setup.noise=0.01
 run ell0_H60_W1.4      $CFG $H60 --set loading.w_over_gamma0=1.4
 run ell0_H60_W2.0      $CFG $H60 --set loading.w_over_gamma0=2.0
 run ell0_H60_kick_dx0.1 $CFG $H60 --set grid.spacing=0.1 --set setup.kick_time=250 --set setup.kick_amplitude=0.1
+run ell0_H100_nowake   $CFG --set grid.height=100 --set grid.width=100 --set model.g_delta=0.01 --set output.fields_every=40 --set damping.behind_tip=0
+run ell0_H100_W1.4     $CFG --set grid.height=100 --set grid.width=100 --set model.g_delta=0.01 --set output.fields_every=40 --set loading.w_over_gamma0=1.4
+run ell0_H60_W1.6      $CFG $H60 --set loading.w_over_gamma0=1.6
+run ell0_H60_W1.8      $CFG $H60 --set loading.w_over_gamma0=1.8
 run kkl_H60_W120       $KKL --set grid.height=60  --set grid.width=120 --set run.max_distance=4 --set output.fields_every=20
 run kkl_H100_W200      $KKL --set grid.height=100 --set grid.width=200 --set run.max_distance=4 --set output.fields_every=40
 run ell0_H150_gd1e-2   $CFG --set grid.height=150 --set grid.width=150 --set model.g_delta=0.01 --set output.fields_every=60
-run ell0_H60_dt8e-4    $CFG $H60 --set time.dt=0.0008 --set time.phi_substeps=1
+# (ell0_H60_kick_dt8e-4 started by hand beside the queue)
