@@ -59,6 +59,15 @@ def crack_anchor(setup) -> object:
     return "left"
 
 
+def _bbox(mask: np.ndarray):
+    """(row slice, column slice) of the bounding box of ``mask``'s True nodes; None if there are none."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    if rows.size == 0:
+        return None
+    cols = np.flatnonzero(mask[rows[0]:rows[-1] + 1].any(axis=0))
+    return slice(int(rows[0]), int(rows[-1]) + 1), slice(int(cols[0]), int(cols[-1]) + 1)
+
+
 def crack_mask(phi: np.ndarray, level: float = LEVEL, anchor="auto", x_cut: int | None = None) -> np.ndarray:
     """Boolean mask of the crack: the components of φ < level (8-connected) connected to ``anchor``.
 
@@ -66,32 +75,45 @@ def crack_mask(phi: np.ndarray, level: float = LEVEL, anchor="auto", x_cut: int 
       component holding node (j, i) (the centred seed's centre); "auto" — "left" if any component touches
       column 0, else the largest component; "all" — every broken node (no connectivity rule).
     x_cut: columns > x_cut are not part of the crack (the jump guard's search limit).
-    Returns an all-False mask when nothing broken is connected to the anchor.
+    Returns an all-False mask when nothing broken is connected to the anchor. The labelling runs on the
+    bounding box of the broken nodes only (the same components, a fraction of the cost on a large grid).
     """
     phi = np.asarray(phi)
     broken = phi < level
     if x_cut is not None:
         broken[:, max(int(x_cut) + 1, 0):] = False
-    if anchor == "all" or not broken.any():
+    if isinstance(anchor, str) and anchor not in ("left", "auto", "all"):
+        raise ValueError(f"crack_mask: anchor must be 'left', 'auto', 'all' or a (j, i) node, got {anchor!r}")
+    if anchor == "all":
         return broken
-    lab, n = ndimage.label(broken, structure=_EIGHT)
+    bb = _bbox(broken)
+    out = np.zeros_like(broken)
+    if bb is None:
+        return out
+    rs, cs = bb
+    lab, n = ndimage.label(broken[bb], structure=_EIGHT)
     if isinstance(anchor, str):
-        if anchor not in ("left", "auto"):
-            raise ValueError(f"crack_mask: anchor must be 'left', 'auto', 'all' or a (j, i) node, got {anchor!r}")
-        keep = np.unique(lab[:, 0])
+        keep = np.unique(lab[:, 0]) if cs.start == 0 else np.zeros(0, dtype=lab.dtype)
         keep = keep[keep > 0]
         if keep.size == 0 and anchor == "auto":
             sizes = np.bincount(lab.ravel())
             sizes[0] = 0
             keep = np.array([int(np.argmax(sizes))])
-        return np.isin(lab, keep) if keep.size else np.zeros_like(broken)
-    j, i = (int(a) for a in anchor)
-    L = lab[j, i]
-    if L == 0:  # the anchor node is intact (e.g. a healed-looking seed): its nearest broken component
-        jj, ii = np.nonzero(broken)
-        k = int(np.argmin((jj - j) ** 2 + (ii - i) ** 2))
-        L = lab[jj[k], ii[k]]
-    return lab == L
+        if keep.size == 0:
+            return out
+    else:
+        j, i = (int(a) - int(o.start) for a, o in zip(anchor, bb))
+        inside = 0 <= j < lab.shape[0] and 0 <= i < lab.shape[1]
+        L = lab[j, i] if inside else 0
+        if L == 0:  # the anchor node is intact: its nearest broken component
+            jj, ii = np.nonzero(lab)
+            k = int(np.argmin((jj - j) ** 2 + (ii - i) ** 2))
+            L = lab[jj[k], ii[k]]
+        keep = np.array([L])
+    lut = np.zeros(n + 1, dtype=bool)
+    lut[keep] = True
+    out[bb] = lut[lab]
+    return out
 
 
 def row_fronts(phi: np.ndarray, level: float = LEVEL, mask: np.ndarray | None = None) -> np.ndarray:
@@ -189,20 +211,25 @@ def damage_spots(phi: np.ndarray, crack: np.ndarray, spacing: float, x0: float =
     component (8-connected) holds no crack node and no island node (kind "damage").
 
     Each: kind, x, y (the node of least φ), phi_min, area (ξ², of its φ < damage_level or φ < level region),
-    x_lo, x_hi, y_lo, y_hi (its extent).
+    x_lo, x_hi, y_lo, y_hi (its extent). Works on the bounding box of φ < damage_level only.
     """
     phi = np.asarray(phi)
     out: list[dict] = []
-    broken = phi < level
-    islands = broken & ~crack
-    damaged = phi < damage_level
-    if not damaged.any():
+    damaged = phi < max(damage_level, level)
+    bb = _bbox(damaged)
+    if bb is None:
         return out
+    rs, cs = bb
+    ph = phi[bb]
+    dmg = damaged[bb]
+    broken = ph < level
+    islands = broken & ~np.asarray(crack)[bb]
 
     def describe(kind, region):
         jj, ii = np.nonzero(region)
-        vals = phi[jj, ii]
+        vals = ph[jj, ii]
         k = int(np.argmin(vals))
+        jj, ii = jj + rs.start, ii + cs.start
         return {"kind": kind, "x": float(x0 + ii[k] * spacing), "y": float(y0 + jj[k] * spacing),
                 "phi_min": float(vals[k]), "area": float(jj.size * spacing * spacing),
                 "x_lo": float(x0 + ii.min() * spacing), "x_hi": float(x0 + ii.max() * spacing),
@@ -210,15 +237,18 @@ def damage_spots(phi: np.ndarray, crack: np.ndarray, spacing: float, x0: float =
 
     if islands.any():
         lab, n = ndimage.label(islands, structure=_EIGHT)
-        for sl_idx, sl in enumerate(ndimage.find_objects(lab), start=1):
-            out.append(describe("island", _offset(lab[sl] == sl_idx, sl, phi.shape)))
-    lab9, n9 = ndimage.label(damaged, structure=_EIGHT)
+        for idx, sl in enumerate(ndimage.find_objects(lab), start=1):
+            out.append(describe("island", _offset(lab[sl] == idx, sl, ph.shape)))
+    lab9, n9 = ndimage.label(dmg, structure=_EIGHT)
     if n9:
-        attached = np.unique(lab9[broken])  # components holding the crack or an island
-        for sl_idx, sl in enumerate(ndimage.find_objects(lab9), start=1):
-            if sl is None or sl_idx in attached:
-                continue
-            out.append(describe("damage", _offset(lab9[sl] == sl_idx, sl, phi.shape)))
+        attached = np.zeros(n9 + 1, dtype=bool)  # components holding the crack or an island
+        attached[lab9[broken]] = True
+        free = np.flatnonzero(~attached[1:]) + 1
+        if free.size:
+            objs = ndimage.find_objects(lab9)
+            for idx in free:
+                sl = objs[idx - 1]
+                out.append(describe("damage", _offset(lab9[sl] == idx, sl, ph.shape)))
     return out
 
 

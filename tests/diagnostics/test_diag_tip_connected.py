@@ -135,6 +135,10 @@ def test_centred_seed_anchor_is_its_centre():
     assert locate_tip(phi, H, 0.0, y0, anchor=anchor).x == pytest.approx(50.4 + 11.0, abs=0.05)
     assert locate_tip(phi, H, 0.0, y0).x == pytest.approx(50.4 + 11.0, abs=0.05)  # auto: the largest component
     assert crack_anchor(SimpleNamespace(name="strip")) == "left"
+    # a damaged region larger than the seed: the anchor still picks the seed, "largest" would not
+    big = np.minimum(phi, np.where((np.abs(X - 85.0) < 6.0) & (np.abs(Y + 8.0) < 4.0), 0.1, 1.0))
+    assert locate_tip(big, H, 0.0, y0, anchor=anchor).x == pytest.approx(50.4 + 11.0, abs=0.05)
+    assert locate_tip(big, H, 0.0, y0, anchor="auto").x > 90.0
 
 
 def test_no_crack_connected_gives_no_tip():

@@ -41,5 +41,11 @@ def test_converged_relaxation_runs():
     cfg = load_config(TINY, ["run.max_steps=100"])
     summ = Simulation(cfg, None, log=lambda m: None).run()
     assert summ["relaxation"]["converged"] and summ["step"] == 100
-    assert summ["c_R_prestretched"] == pytest.approx(0.93, abs=0.06) and summ["c_s_prestretched"] == pytest.approx(1.0)
-    assert summ["events"] == []
+    # the far field of this strip is stretched 18 %: c_R of that state (0.982), not the unstrained 0.9325
+    from dynfrac.model.waves import far_field_speeds
+
+    ref = far_field_speeds(cfg.model.energy, cfg.far_field_strain(), cfg.model.j_min)
+    assert summ["c_R_prestretched"] == pytest.approx(ref["c_R_prestretched"], rel=1e-9)
+    assert summ["c_R_prestretched"] > 0.975
+    assert summ["c_s_prestretched"] == pytest.approx(1.0) and summ["wave_speeds"]["strain"] == pytest.approx(0.1835, abs=1e-3)
+    assert summ["events"] == [] and summ["treadmill_capped"] == 0
