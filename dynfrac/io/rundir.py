@@ -88,6 +88,21 @@ def environment_info(command_line: list[str] | None = None) -> dict[str, Any]:
     return info
 
 
+def _strict(obj):
+    """``obj`` with every non-finite float (Python or NumPy) replaced by None, recursively."""
+    import math
+
+    import numpy as np
+
+    if isinstance(obj, dict):
+        return {k: _strict(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_strict(v) for v in obj]
+    if isinstance(obj, (float, np.floating)) and not math.isfinite(float(obj)):
+        return None
+    return obj
+
+
 class RunDirectory:
     """Paths of a run directory; :meth:`create` makes it.
 
@@ -202,8 +217,9 @@ class RunDirectory:
         return load_config(self.config)
 
     def write_summary(self, summary: dict) -> None:
-        """Replace summary.json atomically (NumPy values converted)."""
-        atomic_write_json(self.summary, summary)
+        """Replace summary.json atomically (NumPy values converted; NaN/±inf written as null, so the file is
+        strict JSON — e.g. ``v`` of a run shorter than the speed window)."""
+        atomic_write_json(self.summary, _strict(summary))
 
     def read_summary(self) -> dict | None:
         if not self.summary.is_file():
