@@ -8,7 +8,7 @@ Per run, from timeseries.csv (tip x, y every 25 steps) and summary.json:
 - v(t): Savitzky–Golay derivative of x_tip(t) over a centred 4ξ/c_s window (cubic); v against d/H.
 - δy(x): y_tip resampled at 0.1ξ of lab-frame travel, minus its running median over 60ξ (removes the
   tip's row offset, ±Δ/2, and drifts longer than any oscillation the paper reports).
-- band: δy band-passed to wavelengths 5–40ξ (FFT mask); its envelope |hilbert(band)|; the envelope's
+- band: δy band-passed to wavelengths 5–40ξ (zero-phase Butterworth); its envelope |hilbert(band)|; the envelope's
   median over 20ξ windows is the amplitude A(x) — no threshold, so A → 0 is measurable down to
   the floor, which is estimated from the same path: the RMS of δy at wavelengths 0.5–2ξ (the tip
   measurement's own noise) scaled to the 5–40ξ band's width.
@@ -51,10 +51,14 @@ def _running_median(y: np.ndarray, n: int) -> np.ndarray:
 
 
 def _bandpass(y: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    k = np.fft.rfftfreq(y.size, d=DX)
-    Y = np.fft.rfft(y - y.mean())
-    Y[(k < 1.0 / hi) | (k > 1.0 / lo)] = 0.0
-    return np.fft.irfft(Y, n=y.size)
+    """Wavelengths lo–hi ξ of y (sampled every DX): a 4th-order Butterworth band-pass run forward and
+    backward (zero phase; local, so a large late oscillation does not leak into the early path as a
+    global FFT mask would)."""
+    from scipy.signal import butter, sosfiltfilt
+
+    nyq = 0.5 / DX
+    sos = butter(4, [1.0 / hi / nyq, 1.0 / lo / nyq], btype="band", output="sos")
+    return sosfiltfilt(sos, y - y.mean())
 
 
 def _damped(s, a, sig, lam, psi, c):
@@ -84,7 +88,28 @@ def measure(run: Path) -> dict:
     # a tip that leaves the crack line by more than 2ξ has split (its branches run off): measure before it
     off = np.nonzero(np.abs(ys - np.median(ys[: max(10, ys.size // 10)])) > 2.0)[0]
     x_split = float(xs[off[0]]) if off.size else None
-    if x_split is not None:
+    pre_split = None
+    if x_split is not None:  # the growing oscillation before the split: A e^{σ s} sin(2π s/λ + ψ) + c
+        seg = (xs >= x_split - 60.0) & (xs <= x_split - 1.0)
+        if seg.sum() > 100:
+            s_ = xs[seg] - (x_split - 60.0)
+            y_ = ys[seg] - np.median(ys[seg])
+            best = None
+            for lam0 in (8.0, 12.0, 16.0, 20.0, 25.0, 30.0):
+                for sig0 in (0.02, 0.05, 0.1):
+                    try:
+                        p_, _ = curve_fit(_damped, s_, y_, p0=[0.01, sig0, lam0, 0.0, 0.0], maxfev=20000)
+                    except Exception:
+                        continue
+                    r_ = float(np.sqrt(np.mean((_damped(s_, *p_) - y_) ** 2)))
+                    if 2.0 < p_[2] < 60.0 and (best is None or r_ < best[0]):
+                        best = (r_, p_)
+            if best is not None:
+                r_, p_ = best
+                vv = np.interp(xs[seg], x, v)
+                pre_split = {"x_split": x_split, "wavelength": float(p_[2]), "growth_per_xi": float(p_[1]),
+                             "amplitude_5xi_before": float(abs(p_[0]) * np.exp(p_[1] * 55.0)),
+                             "fit_rms": r_, "y_rms": float(np.sqrt(np.mean(y_ ** 2))), "v_mean": float(np.mean(vv))}
         cut = xs < x_split - 5.0
         xs, ys, dy = xs[cut], ys[cut], dy[cut]
     band = _bandpass(dy, *BAND)
@@ -161,6 +186,19 @@ def measure(run: Path) -> dict:
     line = spec.size > 0 and spec[j] > 3.0 * np.median(spec[(kk >= 1 / BAND[1]) & (kk <= 1 / BAND[0])])
     oscill = (growth is not None and growth >= 0 and amp_late is not None and line
               and amp_late > 0.1 * float(_get(cfg, "grid", "spacing", 0.2)))
+    # an oscillating path: λ from the zero crossings of the band over the last 40 %, the onset where the
+    # envelope A(x) first rises past 10× its own early level (relative to the path's noise, no absolute size)
+    osc = None
+    if oscill:
+        bl = band[late]
+        zc = xs[late][1:][np.diff(np.sign(bl)) != 0]
+        lam_zc = float(2.0 * np.mean(np.diff(zc))) if zc.size > 3 else None
+        base = float(np.median(amps[: max(3, amps.size // 3)]))
+        above = np.nonzero(amps > 10.0 * base)[0]
+        onset = float(centres[above[0]]) if above.size else None
+        osc = {"wavelength_zero_crossings": lam_zc, "onset_x": onset,
+               "v_at_onset": float(np.interp(onset, x, v)) if onset is not None else None,
+               "early_envelope": base}
     # the package's state is used for tip-splitting only; straight/oscillating is decided here (above)
     split = (isinstance(state, str) and "split" in state) or x_split is not None
     state = "tip-split" if split else ("oscillating" if oscill else "straight")
@@ -175,8 +213,8 @@ def measure(run: Path) -> dict:
         "d_over_H": float(d[-1]), "travel": float(x[-1] - x[0]), "t": float(t[-1]),
         "v_end": float(np.mean(v[-nwin:])), "v_max": float(np.max(v[t > 20.0])) if (t > 20).any() else None,
         "wavelength": lam_spec if oscill else None, "amplitude": amp_late if oscill else None,
-        "v_c": None, "path_wavelength_late": lam_spec, "path_amplitude_late": amp_late,
-        "path_noise_floor": floor, "x_split": x_split, "path_growth_per_xi": growth, "kick": kick,
+        "v_c": (osc or {}).get("v_at_onset"), "path_wavelength_late": lam_spec, "path_amplitude_late": amp_late,
+        "path_noise_floor": floor, "x_split": x_split, "pre_split": pre_split, "oscillation": osc, "path_growth_per_xi": growth, "kick": kick,
         "wall_s": summ.get("wall_seconds_total"),
         "_series": dict(t=t, x=x, y=y, v=v, d=d, xs=xs, dy=dy, band=band, centres=centres, amps=amps,
                         kk=kk, spec=spec),
