@@ -283,6 +283,20 @@ def snapshot_measurements(arrays: dict, x0: float, setup, params, v: float) -> d
     return out
 
 
+def branch_switch_x(ts: dict, c_d: float, min_jump: float = 2.0) -> float:
+    """x_tip (ξ, lab frame) at the first row where y_tip jumps by more than max(min_jump, 3 c_d Δt_row)
+    from the previous row — a move no continuous tip makes, i.e. the leading front has switched to another
+    branch; nan when none."""
+    t, y, x = (np.asarray(ts[k], float) for k in ("t", "y_tip", "x_tip"))
+    ok = np.isfinite(t) & np.isfinite(y) & np.isfinite(x)
+    t, y, x = t[ok], y[ok], x[ok]
+    if t.size < 2:
+        return float("nan")
+    jump = np.abs(np.diff(y)) > np.maximum(min_jump, 3.0 * c_d * np.diff(t))
+    k = np.nonzero(jump)[0]
+    return float(x[k[0] + 1]) if k.size else float("nan")
+
+
 def path_measurements(ts: dict, split_x: float = float("nan"), window: float = SAVGOL_WINDOW):
     """``analyze_path`` of the time series' tip path (up to ``split_x`` when finite) and v_c.
 
@@ -643,10 +657,18 @@ def analyze_run(run_dir, *, figures: bool = True, speed_window: float = SAVGOL_W
     # path and crack state
     split_obj = meas["split_obj"] if meas is not None else None
     split_x = split_obj.split_x if (split_obj is not None and split_obj.split) else float("nan")
+    # a branch switch in the tip path: the leading front jumps sideways farther between two rows than
+    # c_d allows — a split whose branches have left the crack line (e.g. run off to a grip) even when the
+    # final snapshot holds one branch only
+    switch_x = branch_switch_x(ts, params.c_d) if n else float("nan")
+    an["branch_switch_x"] = switch_x if np.isfinite(switch_x) else None
+    split_for_state = split_obj
+    if np.isfinite(switch_x) and not (split_obj is not None and split_obj.split):
+        split_x, split_for_state = switch_x, switch_x
     if n:
         pa, pd = path_measurements(ts, split_x, speed_window)
         an["path"] = pd
-        state, q = classify(pa, split_obj)
+        state, q = classify(pa, split_for_state)
         an["state"] = state
         an["state_from"] = "path+snapshot" if split_obj is not None else "path"
         an["state_quantities"] = q

@@ -303,3 +303,20 @@ def test_path_measurements_give_the_speed_at_the_split_point():
     assert d["v_split"] < d["v_fork"]
     _, d = path_measurements(ts)
     assert np.isnan(d["v_split"])
+
+
+def test_branch_that_leaves_the_crack_line_is_a_split(tmp_path):
+    """The leading front switches to a branch running off to a grip (y jumps by 20ξ between two rows):
+    tip-split at that x, even with no branches in any snapshot; a smooth large oscillation is not."""
+    x = np.linspace(0.0, 150.0, 1501)
+    t = x / 0.9
+    rows = {c: np.zeros_like(x) for c in TIMESERIES_COLUMNS}
+    y = np.where(x > 100.0, -20.0 - 0.05 * (x - 100.0), 0.0)
+    rows.update({"step": np.arange(x.size) * 100, "t": t, "x_tip": x, "v": np.full_like(x, 0.9), "y_tip": y})
+    an = analyze_run(_synthetic_run(tmp_path / "a", STRIP_DOC, rows))["analysis"]
+    assert an["state"] in ("tip-split", "tip-split-after-oscillation")
+    assert an["branch_switch_x"] == pytest.approx(x[x > 100.0][0])
+    # an oscillation of amplitude 3ξ (|Δy| per row ≤ 0.15ξ) is a path, not a branch switch
+    rows["y_tip"] = np.where(x > 40.0, 3.0 * np.sin(2 * np.pi * (x - 40.0) / 13.0), 0.0)
+    an = analyze_run(_synthetic_run(tmp_path / "b", STRIP_DOC, rows))["analysis"]
+    assert an["branch_switch_x"] is None and an["state"] == "oscillatory"
