@@ -215,7 +215,7 @@ def measure(run: Path) -> dict:
         "wavelength": lam_spec if oscill else None, "amplitude": amp_late if oscill else None,
         "v_c": (osc or {}).get("v_at_onset"), "path_wavelength_late": lam_spec, "path_amplitude_late": amp_late,
         "path_noise_floor": floor, "x_split": x_split, "pre_split": pre_split, "oscillation": osc, "path_growth_per_xi": growth, "kick": kick,
-        "wall_s": summ.get("wall_seconds_total"),
+        "wall_s": summ.get("wall_seconds_total"), "c_R_prestretched": summ.get("c_R_prestretched"),
         "_series": dict(t=t, x=x, y=y, v=v, d=d, xs=xs, dy=dy, band=band, centres=centres, amps=amps,
                         kk=kk, spec=spec),
     }
@@ -257,7 +257,12 @@ def figure_overview(results: list[dict], path: Path, title: str, keys) -> None:
         axes[2].semilogy(S["centres"], np.maximum(S["amps"], 1e-7), "o-", ms=2.5, lw=0.8, color=c, label=lab)
         axes[2].axhline(max(r["path_noise_floor"], 1e-7), color=c, ls=":", lw=0.8)
         axes[3].loglog(1.0 / np.maximum(S["kk"][1:], 1e-9), np.maximum(S["spec"][1:], 1e-9), lw=1.0, color=c, label=lab)
-    axes[0].axhline(0.9325, color="0.5", ls=":", lw=1.0, label="linear $c_R$ = 0.9325 $c_s$")
+    if all(r["energy"] == "linear" for r in results):
+        axes[0].axhline(0.9325, color="0.5", ls=":", lw=1.0, label="linear $c_R$ = 0.9325 $c_s$")
+    for n, r in enumerate(results):  # c_R of each run's prestretched far field (summary.json)
+        c = r.get("c_R_prestretched")
+        if c and r["energy"] != "linear":
+            axes[0].axhline(c, color=f"C{n}", ls=":", lw=0.9, label=f"$c_R$ prestretched = {c:.4f} $c_s$")
     axes[0].axhline(0.92, color="0.3", ls="--", lw=0.8, label="paper $v_c$ ≈ 0.92 $c_s$")
     axes[0].set(xlabel="d / H (crack travel over strip height)", ylabel="v / $c_s$  (4ξ/$c_s$ centred S–G)",
                 ylim=(0.5, 1.0), title=title)
