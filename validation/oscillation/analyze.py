@@ -306,6 +306,30 @@ def figure_kicks(results: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+def figure_amplitude_load(results: list[dict], path: Path, title: str) -> None:
+    """A (envelope over the last 40 %, ξ) against 𝒲/Γ0, marker by state (paper Fig. 5d style); split runs
+    are drawn at the amplitude their path had before the split, open."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.2, 4.2))
+    style = {"straight": ("D", "C0"), "oscillating": ("o", "C2"), "tip-split": ("s", "C1")}
+    done = set()
+    for r in sorted(results, key=lambda r: r["w_over_gamma0"]):
+        m, c = style.get(r["state"], ("x", "k"))
+        a = r["path_amplitude_late"]
+        ax.semilogy([r["w_over_gamma0"]], [max(a, 1e-5)], m, color=c, ms=8,
+                    mfc=c if r["state"] != "tip-split" else "none",
+                    label=r["state"] if r["state"] not in done else None)
+        done.add(r["state"])
+        ax.semilogy([r["w_over_gamma0"]], [max(r["path_noise_floor"], 1e-6)], "_", color="0.5", ms=12)
+    ax.set(xlabel="W/Γ0", ylabel="A/ξ (envelope, last 40 % of the travel)", title=title)
+    ax.text(0.02, 0.03, "grey bars: each run's noise floor; open squares: tip-split (A before the split)",
+            transform=ax.transAxes, fontsize=7, color="0.3")
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv) -> int:
     runs = [Path(a) for a in argv]
     results = [measure(r) for r in runs if (r / "summary.json").exists()]
@@ -327,6 +351,10 @@ def main(argv) -> int:
     if len(iso) > 1:
         figure_overview(iso, HERE / "isolation_H60.png", "ℓ = 0, modified, W = H = 60ξ: one suspect changed per run",
                         differing(iso) or ("w_over_gamma0",))
+    kkl60 = [r for r in results if r["energy"] != "linear" and r["height"] == 60]
+    if len(kkl60) > 1:
+        figure_amplitude_load(kkl60, HERE / "kkl_H60_amplitude_load.png",
+                              "KKL neo-Hookean, H = 60ξ, W = 120ξ: amplitude against load")
     figure_kicks(results, HERE / "kick_response.png")
     clean = [{k: v for k, v in r.items() if k != "_series"} for r in results]
     (HERE / "results.json").write_text(json.dumps(clean, indent=1))
