@@ -97,6 +97,7 @@ from .diagnostics.gamma import bin_by_speed, tip_speed
 from .diagnostics.jintegral import gamma_from_dissipation
 from .diagnostics.oscillation import analyze_path, onset_velocity
 from .diagnostics.state import classify
+from .io.atomic import json_safe  # noqa: F401  (re-exported: validation scripts use dynfrac.analysis.json_safe)
 from .diagnostics.tip import SAVGOL_WINDOW, crack_anchor, locate_tip, savgol_speed, speed_report
 from .io import CheckpointError, RunDirectory, atomic_write_json, list_checkpoints, read_checkpoint, read_timeseries
 
@@ -115,28 +116,6 @@ VELOCITY_WINDOW = 1.0  # ξ/c_s, as the run's own smoothed speed (centred here)
 
 
 # ------------------------------------------------------------------ JSON safety
-def json_safe(obj):
-    """A copy of ``obj`` with NumPy values as Python ones and NaN/±inf as None (recursively)."""
-    if isinstance(obj, dict):
-        return {str(k): json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_safe(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return [json_safe(v) for v in obj.tolist()]
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    if obj is None or isinstance(obj, str):
-        return obj
-    if isinstance(obj, Path):
-        return str(obj)
-    return str(obj)
-
-
 def _f(x) -> float:
     try:
         return float(x)
@@ -484,21 +463,7 @@ def gamma_measurements(ts: dict, Gamma0: float) -> dict | None:
 
 
 # ------------------------------------------------------------------ figures
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path: Path):
-    fig.tight_layout()
-    fig.savefig(path, dpi=110, metadata={"Software": None})
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
+from .plots import _plt, _save  # noqa: E402  (the figures' one matplotlib set-up and save)
 
 
 def figure_tip_path(ts, path_info, out: Path, title=""):

@@ -24,7 +24,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .atomic import OutputError, atomic_write_json, atomic_write_text
+from .atomic import OutputError, atomic_write_json, atomic_write_text, json_safe
 
 __all__ = ["RunDirectory", "ConfigMismatch", "RunDirRefused", "RunDirPlan", "classify_run_dir", "plan_run_dir",
            "environment_info"]
@@ -86,21 +86,6 @@ def environment_info(command_line: list[str] | None = None) -> dict[str, Any]:
         except Exception:  # noqa: BLE001 - optional / broken installs just aren't recorded
             info[mod] = None
     return info
-
-
-def _strict(obj):
-    """``obj`` with every non-finite float (Python or NumPy) replaced by None, recursively."""
-    import math
-
-    import numpy as np
-
-    if isinstance(obj, dict):
-        return {k: _strict(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_strict(v) for v in obj]
-    if isinstance(obj, (float, np.floating)) and not math.isfinite(float(obj)):
-        return None
-    return obj
 
 
 class RunDirectory:
@@ -219,7 +204,7 @@ class RunDirectory:
     def write_summary(self, summary: dict) -> None:
         """Replace summary.json atomically (NumPy values converted; NaN/±inf written as null, so the file is
         strict JSON — e.g. ``v`` of a run shorter than the speed window)."""
-        atomic_write_json(self.summary, _strict(summary))
+        atomic_write_json(self.summary, json_safe(summary))
 
     def read_summary(self) -> dict | None:
         if not self.summary.is_file():
