@@ -5,15 +5,7 @@ set -u
 DEADLINE=$1; ROOT=$2
 CFG=validation/reproductions/long/ell0-oscillation-W1.16.toml
 KKL=validation/reproductions/long/kkl-fig1-W2.5.toml
-run() {  # name cfg args...
-  local name=$1 cfg=$2; shift 2
-  local left=$(( DEADLINE - $(date +%s) ))
-  if (( left < 240 )); then echo "skip $name (only ${left}s left)"; return; fi
-  echo "$(date -u +%T) start $name (limit ${left}s)"
-  dynfrac run "$cfg" --out "$ROOT/$name" --set run.threads=1 --set run.wall_clock_limit=$left \
-      --set output.timeseries_every=25 "$@" > "$ROOT/$name.log" 2>&1
-  echo "$(date -u +%T) end $name rc=$?"
-}
+. validation/oscillation/queue_lib.sh
 run ell0_H60_gd1e-2   $CFG --set grid.height=60  --set grid.width=60  --set model.g_delta=0.01 --set output.fields_every=20
 run ell0_H100_gd1e-2  $CFG --set grid.height=100 --set grid.width=100 --set model.g_delta=0.01 --set output.fields_every=40
 run ell0_H100_gd1e-3  $CFG --set grid.height=100 --set grid.width=100 --set model.g_delta=0.001 --set output.fields_every=40

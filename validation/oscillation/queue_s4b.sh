@@ -5,22 +5,7 @@ DEADLINE=$1; ROOT=$2; WAITPID=$3
 while kill -0 "$WAITPID" 2>/dev/null; do sleep 10; done
 CFG=validation/reproductions/long/ell0-oscillation-W1.16.toml
 KKL=validation/reproductions/long/kkl-fig1-W2.5.toml
-left() { echo $(( DEADLINE - $(date +%s) )); }
-run() {  # name cfg args...
-  local name=$1 cfg=$2; shift 2; local l=$(left)
-  if (( l < 240 )); then echo "skip $name (only ${l}s left)"; return; fi
-  echo "$(date -u +%T) start $name (limit ${l}s)"
-  dynfrac run "$cfg" --out "$ROOT/$name" --set run.threads=1 --set run.wall_clock_limit=$l \
-      --set output.timeseries_every=25 "$@" > "$ROOT/$name.log" 2>&1
-  echo "$(date -u +%T) end $name rc=$?"
-}
-kick() {  # name src args...
-  local name=$1 src=$2; shift 2; local l=$(left)
-  if (( l < 240 )); then echo "skip $name (only ${l}s left)"; return; fi
-  echo "$(date -u +%T) start $name (limit ${l}s)"
-  python validation/oscillation/kick_continue.py "$ROOT/$src" "$ROOT/$name" --wall $l "$@" > "$ROOT/$name.log" 2>&1
-  echo "$(date -u +%T) end $name rc=$?"
-}
+. validation/oscillation/queue_lib.sh
 kick ell0_H200_gd1e-2_W1.16_kick ell0_W1.16_gd1e-2 --amplitude 0.05 --extra-distance 2.0 --set output.timeseries_every=25
 run ell0_H100_gd1e-3  $CFG --set grid.height=100 --set grid.width=100 --set model.g_delta=0.001 --set output.fields_every=40
 run kkl_H60_W120      $KKL --set grid.height=60  --set grid.width=120 --set run.max_distance=4 --set output.fields_every=20

@@ -6,16 +6,8 @@ DEADLINE=$1; ROOT=$2; WAITPID=$3
 while kill -0 "$WAITPID" 2>/dev/null; do sleep 10; done
 CFG=validation/reproductions/long/ell0-oscillation-W1.16.toml
 KKL=validation/reproductions/long/kkl-fig1-W2.5.toml
+. validation/oscillation/queue_lib.sh
 H60="--set grid.height=60 --set grid.width=60 --set model.g_delta=0.01 --set output.fields_every=20"
-left() { echo $(( DEADLINE - $(date +%s) )); }
-run() {
-  local name=$1 cfg=$2; shift 2; local l=$(left)
-  if (( l < 240 )); then echo "skip $name (only ${l}s left)"; return; fi
-  echo "$(date -u +%T) start $name (limit ${l}s)"
-  dynfrac run "$cfg" --out "$ROOT/$name" --set run.threads=1 --set run.wall_clock_limit=$l \
-      --set output.timeseries_every=25 "$@" > "$ROOT/$name.log" 2>&1
-  echo "$(date -u +%T) end $name rc=$?"
-}
 run ell0_H60_kick      $CFG $H60 --set setup.kick_time=250 --set setup.kick_amplitude=0.1
 run ell0_H60_nowake    $CFG $H60 --set damping.behind_tip=0
 run ell0_H60_noise1e-2 $CFG $H60 --set setup.noise=0.01
