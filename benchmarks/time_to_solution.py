@@ -97,7 +97,8 @@ def _quiet(_msg: str) -> None:
 # --- building the run's objects ------------------------------------------------------
 
 def overrides(geometry: str, g_delta: float, scheme: tuple[str, ...], full_relax: bool, threads: int) -> list[str]:
-    ov = list(GEOMETRIES[geometry]) + [f"model.g_delta={g_delta!r}", f"run.threads={threads}"] + list(scheme)
+    ov = (list(GEOMETRIES[geometry]) + ["run.backend=cpu", f"model.g_delta={g_delta!r}", f"run.threads={threads}"]
+          + list(scheme))  # the backend timed is the configuration's (make_run reads sim.backend)
     if geometry == "box" and BOX_RELAX_MAX_ITER is not None and not full_relax:
         ov.append(f"setup.relax_max_iter={BOX_RELAX_MAX_ITER}")
     return ov
@@ -191,7 +192,7 @@ class Run:
         return self.steps * self.dt
 
 
-def make_run(name: str, cfg, start: Start, backend: str = "cpu") -> Run:
+def make_run(name: str, cfg, start: Start) -> Run:
     sim = Simulation(cfg, None, log=_quiet)
     if sim.grid != start.grid:
         raise RuntimeError(f"{name}: grid {sim.grid} differs from the start-up grid {start.grid}")
@@ -199,7 +200,7 @@ def make_run(name: str, cfg, start: Start, backend: str = "cpu") -> Run:
     k = int(cfg.time.phi_substeps)
     damping = sim.setup.damping_profile(start.x0, start.x_tip)
     # as Simulation._run builds it (the configuration's validation checked Δt, with the grips' strain)
-    stepper = make_stepper(backend, sim.params, sim.grid, dt, sim.setup.boundaries, damping,
+    stepper = make_stepper(sim.backend, sim.params, sim.grid, dt, sim.setup.boundaries, damping,
                            phi_substeps=k, check_stability=False)
     binding, frac = binding_limit(cfg)
     run = Run(name, cfg, dt, k, binding, frac, sim.grid.nodes, stepper, start,

@@ -32,7 +32,7 @@ Contents of ``"analysis"``:
   shows a split, the path is analysed up to the split point (the parent path).
 - ``tip``: tip (x, y) of the snapshot — the front of the crack's own φ < ½ region
   (``diagnostics.tip.locate_tip`` with the setup's ``crack_anchor``; damage not connected to the crack is not it).
-- ``tip_series``: rows, t_end, x_tip_end, v_end and v_max (after the first ``simulation.TRANSIENT_TIME``) from
+- ``tip_series``: rows, t_end, x_tip_end, v_end and v_max (after the first ``diagnostics.tip.TRANSIENT_TIME``) from
   the centred Savitzky–Golay speed (``speed_window``, default ``diagnostics.tip.SAVGOL_WINDOW`` ξ/c_s);
   v_max_trailing / v_end_trailing: the run's own trailing 1 ξ/c_s slope (which shows the stick–slip spikes),
   d_over_H_end.
@@ -91,15 +91,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .diagnostics.branches import split_info
+from .diagnostics.branches import snapshot_split, split_info  # noqa: F401  (snapshot_split: re-exported)
 from .diagnostics.fields import eps_yy_ahead, nonlinear_length
 from .diagnostics.gamma import bin_by_speed, tip_speed
 from .diagnostics.jintegral import gamma_from_dissipation
 from .diagnostics.oscillation import analyze_path, onset_velocity
 from .diagnostics.state import classify
 from .io.atomic import json_safe  # noqa: F401  (re-exported: validation scripts use dynfrac.analysis.json_safe)
-from .diagnostics.tip import SAVGOL_WINDOW, crack_anchor, locate_tip, savgol_speed, speed_report
+from .diagnostics.tip import (SAVGOL_WINDOW, TRANSIENT_TIME, VELOCITY_WINDOW, crack_anchor, locate_tip, savgol_speed,
+                              speed_report)
 from .io import CheckpointError, RunDirectory, atomic_write_json, list_checkpoints, read_checkpoint, read_timeseries
+from .kernels.common import Clock
 
 #: ξ before the split point (fork) at which v_split is read
 SPLIT_LEAD = 5.0
@@ -112,7 +114,6 @@ MIN_FIT_SPAN = 0.15  # c_s: … when the fitted speeds span at least this much
 DISS_WINDOW = 0.3  # H: the snapshot's Γ_diss integrates |x − x_tip| ≤ 0.3H (as the centred setup's column)
 SKIP_DISTANCE = 2.0  # ξ: Γ statistics skip rows before the tip has left its seed position by this much
 AGREEMENT_SPEED = 0.3
-VELOCITY_WINDOW = 1.0  # ξ/c_s, as the run's own smoothed speed (centred here)
 
 
 # ------------------------------------------------------------------ JSON safety
@@ -191,16 +192,6 @@ def _value_at_step(ts: dict, name: str, step: int) -> float:
 
 
 # ------------------------------------------------------------------ measurements
-def snapshot_split(phi, setup, x0: float):
-    """``split_info`` of a φ snapshot (ny, nx) whose column 0 is at ``x0`` (ξ), as the analysis reads it:
-    the whole strip, or the centred crack's right half only (x ≥ x_centre; branches run in +x)."""
-    h = setup.grid.spacing
-    if getattr(setup, "name", "") == "centered":
-        i_c = int(setup.centre_col)
-        phi, x0 = phi[:, i_c:], x0 + i_c * h
-    return split_info(phi, h, x0, setup.y0)
-
-
 def snapshot_measurements(arrays: dict, x0: float, setup, params, v: float) -> dict:
     """Tip, split, ℓ and ε_yy ahead of the tip of one snapshot (see the module docstring).
 
@@ -579,8 +570,6 @@ def analyze_run(run_dir, *, figures: bool = True, speed_window: float = SAVGOL_W
     if n:
         xt = np.asarray(ts["x_tip"], float)
         vv = np.asarray(ts["v"], float)
-        from .simulation import TRANSIENT_TIME
-
         vm = np.where(np.asarray(ts["t"], float) > TRANSIENT_TIME, vv, np.nan)  # as the run's own v_max
         from .model.waves import far_field_speeds
 
@@ -606,7 +595,7 @@ def analyze_run(run_dir, *, figures: bool = True, speed_window: float = SAVGOL_W
     snap = latest_snapshot(rd.path)
     meas = None
     if snap is not None:
-        t_snap = snap.get("t", snap["step"] * cfg.time.dt)
+        t_snap = snap["t"] if "t" in snap else Clock(cfg.time.dt).at(snap["step"])  # a checkpoint: t of its step
         v_snap = _value_at_step(ts, "v", snap["step"])
         an["source"] = {"kind": snap["kind"], "step": snap["step"], "t": t_snap, "v": v_snap, "x0": snap["x0"]}
         meas = snapshot_measurements(snap["arrays"], snap["x0"], setup, params, v_snap)

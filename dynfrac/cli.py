@@ -56,6 +56,8 @@ class _Version(argparse.Action):
 
 
 def _parser() -> argparse.ArgumentParser:
+    from .kernels import BACKENDS  # the one registry of backend names (dynfrac.kernels.REGISTRY)
+
     p = argparse.ArgumentParser(prog="dynfrac", description="2D dynamic brittle fracture, Lagrangian phase field.",
                                 epilog="Exit status: 0 done, 2 bad input (nothing written), 3 non-finite or runaway "
                                        "state, 4 output error, 130 interrupted (resumable), 141 output pipe closed. "
@@ -74,7 +76,7 @@ def _parser() -> argparse.ArgumentParser:
                                                 "that holds a run is refused unless --force")
     r.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override one configuration key, e.g. --set model.beta=2.8 (repeatable; applied after CONFIG)")
-    r.add_argument("--backend", choices=["cpu", "reference", "cuda"], help="override run.backend")
+    r.add_argument("--backend", choices=BACKENDS, help="set run.backend (the same as --set run.backend=B)")
     r.add_argument("--resume", metavar="RUN", help="continue the run in directory RUN from its newest good checkpoint")
     r.add_argument("--force", action="store_true",
                    help="with --resume: continue even if the configuration changed; without: move the run in DIR "
@@ -95,7 +97,7 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", help="sweep directory (default: beside SWEEP.toml, named after it)")
     sw.add_argument("--workers", type=int, default=0, help="local worker processes (0 = one per core)")
     sw.add_argument("--dask", metavar="ADDRESS", help="run on a Dask distributed scheduler at ADDRESS")
-    sw.add_argument("--backend", choices=["cpu", "reference", "cuda"], help="override run.backend of every point")
+    sw.add_argument("--backend", choices=BACKENDS, help="set run.backend of every point")
     sw.add_argument("--preset", action="store_true",
                     help="SWEEP_FILE names a built-in study preset (see --list-presets)")
     sub.add_parser("info", help="backends, versions, threads")

@@ -64,7 +64,7 @@ def _fmt(v) -> str:
 
 def legend_labels(configs, names=None) -> list[str]:
     """One label per configuration: "name = value" for each key whose value differs between them."""
-    from .io.config import config_to_dict
+    from .config import config_to_dict
 
     flats = [{f"{s}.{k}": v for s, t in config_to_dict(c).items() for k, v in t.items()} for c in configs]
     keys = [k for k in flats[0] if any(f.get(k) != flats[0].get(k) for f in flats[1:])]
@@ -125,7 +125,7 @@ def compare_runs(runs, out: str | Path | None = None) -> Path:
         curve = None
         if cfg.setup.kind == "centered":
             try:
-                from .studies.presets import _gamma_curve
+                from .studies.figures import _gamma_curve
 
                 curve = _gamma_curve(run, edges)
             except Exception:  # noqa: BLE001 - no Γ for this run

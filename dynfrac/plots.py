@@ -32,7 +32,7 @@ def _plt():
 def node_strain_energy(ux, uy, params, spacing):
     """e_strain/μ at nodes: mean of the (up to four) surrounding elements (edges use the available ones)."""
     from .kernels.pointwise import energy_on
-    from .kernels.reference import element_F
+    from .kernels.operators import element_F
     from .model import ENERGIES
 
     E = energy_on(ENERGIES[params.energy], element_F(ux, uy, spacing), params.j_min)

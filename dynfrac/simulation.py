@@ -17,7 +17,6 @@ Usage::
 from __future__ import annotations
 
 import csv
-import errno
 import math
 import os
 import signal
@@ -29,7 +28,9 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .diagnostics.tip import crack_anchor, format_event, locate_tip, smoothed_velocity, track_tip
+from .diagnostics.branches import snapshot_split
+from .diagnostics.tip import (TRANSIENT_TIME, VELOCITY_WINDOW, crack_anchor, format_event, locate_tip,  # noqa: F401
+                             smoothed_velocity, track_tip)
 from .io import (
     CheckpointWarning,
     FieldWriter,
@@ -44,16 +45,14 @@ from .io import (
 )
 from .io.atomic import TMP_SUFFIX
 from .io.rundir import RunDirRefused
-from .kernels import check_backend, make_stepper
+from .kernels import Clock, check_backend, make_stepper
 from .diagnostics.budget import damping_power
-from .kernels.reference import discrete_energies
+from .kernels.operators import discrete_energies
 from .model import ENERGIES
 from .setups import build_setup
 from .setups.relax import check_converged
 from .setups.kick import Kick
 
-VELOCITY_WINDOW = 1.0  # ξ/c_s: the tip speed is the least-squares slope of x_tip(t) over this window
-TRANSIENT_TIME = 2.0  # ξ/c_s: v_max ignores the first moments, while the seeded φ profile relaxes
 SPLIT_CHECK_INTERVAL = 1.0  # ξ/c_s between tip-split checks of run.stop_after_split
 RUNAWAY_SPEED = 50.0  # c_s: |v| above this anywhere is a runaway state
 TIMESERIES_COLUMNS = ["step", "t", "x_tip", "y_tip", "v", "d_over_H", "x_offset", "T", "U", "U_strain",
@@ -93,121 +92,45 @@ class _Signals:
             signal.signal(sig, old)
 
 
+#: the environment variable of the reliability tests' fault injection (``dynfrac.testing.faults.FAULT_ENV``):
+#: when it is set and non-empty, ``Simulation.run`` imports that test module and lets it add its hooks
 FAULT_ENV = "DYNFRAC_FAULT"
 
 
-class _Faults:
-    """Fault injection for the reliability tests (tests/faults): ``$DYNFRAC_FAULT = "NAME:N"``.
+class RunHooks:
+    """Observers called by the run loop at fixed points; empty in production (each call is a loop over
+    nothing). A hook is any object with some of these methods (each one optional):
 
-    Unset or empty (the normal case): inert — nothing is patched, each check is one
-    attribute test. Counts are per process (a resumed run counts afresh). NAME:
+      before_checkpoint(sim, state)  a checkpoint is about to be written (run directory only)
+      after_step(sim, state)         a tick's steps are done, before the state is checked or observed
+      before_row(sim, row)           a tick's time-series row is about to be appended (run directory only)
+      on_end(sim)                    ``run()`` is over (also when it raised)
 
-      kill-before-checkpoint:N  SIGKILL at the N-th checkpoint, after its tick's row and snapshot are written
-      kill-during-checkpoint:N  SIGKILL with the N-th checkpoint complete and fsync'ed under its temporary
-                                name, before the rename
-      kill-during-fields:N      SIGKILL with the N-th field snapshot's data written but not committed
-      kill-during-timeseries:N  SIGKILL after writing half of the N-th time-series row
-      kill-during-summary:N     SIGKILL with summary.json written under its temporary name, before the rename
-      nan-at-step:S             set v_x of the centre node to NaN at the first tick ending at step ≥ S
-      enospc-after-bytes:B[:P]  writes under the run directory (to paths containing P, if given) fail with
-                                ENOSPC once B bytes were written (stands in for a full disk where a small
-                                filesystem cannot be mounted)
+    Hooks must not change the physics of a healthy run; the one user is test machinery
+    (``dynfrac.testing.faults``, armed by ``$DYNFRAC_FAULT``).
     """
 
-    KILLS = ("kill-before-checkpoint", "kill-during-checkpoint", "kill-during-fields", "kill-during-timeseries",
-             "kill-during-summary")
+    def __init__(self, hooks=()):
+        self._hooks = list(hooks)
 
-    def __init__(self, spec: str | None, root: Path | None, log):
-        self.name, self.n, self.count, self._undo = None, 0, 0, []
-        if not spec:
-            return
-        name, _, n = spec.partition(":")
-        n, _, where = n.partition(":") if name == "enospc-after-bytes" else (n, "", "")
-        if name not in (*self.KILLS, "nan-at-step", "enospc-after-bytes") or not n.strip().isdigit():
-            log(f"{FAULT_ENV}={spec!r} ignored: expected NAME:N with NAME one of "
-                f"{', '.join((*self.KILLS, 'nan-at-step', 'enospc-after-bytes'))}")
-            return
-        self.name, self.n = name, int(n)
-        log(f"fault injection armed: {spec}")
-        from .io import atomic
+    def add(self, hook) -> None:
+        self._hooks.append(hook)
 
-        if name in ("kill-during-checkpoint", "kill-during-fields", "kill-during-summary"):
-            point, match = {"kill-during-checkpoint": ("rename", lambda p: p.name.startswith("ckpt_")),
-                            "kill-during-fields": ("fields-commit", lambda p: True),
-                            "kill-during-summary": ("rename", lambda p: p.name == "summary.json")}[name]
-            atomic.fault_hook = lambda pt, path: self.hit(name) if pt == point and match(path) else None
-            self._undo.append(lambda: setattr(atomic, "fault_hook", None))
-        elif name == "enospc-after-bytes" and root is not None:
-            self._full_disk(Path(root).resolve(), self.n, where)
+    def remove(self, hook) -> None:
+        self._hooks.remove(hook)
 
-    def hit(self, name: str) -> None:
-        """Count an occurrence of ``name``; SIGKILL this process at the N-th one of the armed kill."""
-        if name == self.name:
-            self.count += 1
-            if self.count == self.n and name in self.KILLS:
-                os.kill(os.getpid(), signal.SIGKILL)
+    def __len__(self) -> int:
+        return len(self._hooks)
 
-    def row(self, path: Path, row: dict, columns) -> None:
-        if self.name == "kill-during-timeseries" and self.count + 1 == self.n:
-            from .io.timeseries import format_value
+    def __iter__(self):
+        return iter(list(self._hooks))
 
-            line = ",".join(format_value(row.get(c)) for c in columns)
-            with open(path, "a", encoding="utf-8") as f:
-                f.write(line[: len(line) // 2])
-        self.hit("kill-during-timeseries")
-
-    def nan(self, state) -> None:
-        if self.name == "nan-at-step" and self.count == 0 and state.step >= self.n:
-            self.count = 1
-            state.vx[state.vx.shape[0] // 2, state.vx.shape[1] // 2] = np.nan
-
-    def _full_disk(self, root: Path, budget: int, where: str) -> None:
-        import builtins
-        import io
-
-        left = [budget]
-        real_open = io.open
-
-        class Full:  # a file object whose writes run out of space
-            def __init__(self, f):
-                self._f = f
-
-            def write(self, data):
-                size = len(data.encode() if isinstance(data, str) else memoryview(data).cast("B"))
-                if size > left[0]:
-                    self._f.write(data[: left[0]] if isinstance(data, str) else memoryview(data).cast("B")[: left[0]])
-                    left[0] = 0
-                    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-                left[0] -= size
-                return self._f.write(data)
-
-            def __getattr__(self, attr):
-                return getattr(self._f, attr)
-
-            def __enter__(self):
-                return self
-
-            def __exit__(self, *exc):
-                return self._f.__exit__(*exc)
-
-        def fake_open(file, mode="r", *args, **kw):
-            f = real_open(file, mode, *args, **kw)
-            if not any(c in mode for c in "wax+"):
-                return f
-            target = os.readlink(f"/proc/self/fd/{file}") if isinstance(file, int) else os.path.abspath(file)
-            return Full(f) if Path(target).is_relative_to(root) and where in str(target) else f
-
-        builtins.open = io.open = fake_open
-
-        def undo():
-            builtins.open = io.open = real_open
-
-        self._undo.append(undo)
-
-    def disarm(self) -> None:
-        for undo in self._undo:
-            undo()
-        self._undo = []
+    def call(self, point: str, *args) -> None:
+        """Call ``point(*args)`` on every hook that has it, in the order they were added."""
+        for hook in self._hooks:
+            fn = getattr(hook, point, None)
+            if fn is not None:
+                fn(*args)
 
 
 class Simulation:
@@ -217,24 +140,30 @@ class Simulation:
       config: a ``dynfrac.io.Config``.
       out: run directory (created after validation; None = no output at all,
         for use from Python: the state stays in ``self.state``).
-      backend: override ``run.backend``.
       resume: continue from the newest good checkpoint in ``out``.
       force: resume even if the configuration's hash differs.
       before_create: called with no arguments after every check passed, just before the run directory is
         created or reopened (``dynfrac run --force`` moves the old run aside there).
       log: callable for one-line messages (default: print to stderr).
+
+    The backend is the configuration's ``run.backend`` and nothing else (so config.toml says what ran):
+    to choose one, set it in the configuration (``load_config(..., ["run.backend=reference"])``,
+    ``Config.with_overrides``, ``dynfrac run --set run.backend=...`` or ``--backend``).
+
+    Attributes: ``clock`` (the run's :class:`dynfrac.kernels.Clock`, t = step · Δt), ``state`` (after
+    ``run()``), ``hooks`` (:class:`RunHooks`, empty unless a test adds some).
     """
 
-    def __init__(self, config, out: str | Path | None = None, *, backend: str | None = None, resume: bool = False,
+    def __init__(self, config, out: str | Path | None = None, *, resume: bool = False,
                  force: bool = False, log=None, command_line=None, before_create=None):
         self.cfg = config
         self.log = log or (lambda m: print(m, file=sys.stderr, flush=True))
-        self.backend = backend or config.run.backend
+        self.backend = config.run.backend
         self.params = config.model_params()
         self.setup = build_setup(config)
         self.kick = Kick.from_config(config)  # one-off lateral tip kick (None: none)
         self.grid = self.setup.grid
-        self.dt = config.time.dt
+        self.clock = Clock(config.time.dt)  # the run's one clock: t = step · Δt
         rep = config.time_step_report()
         self._binding = (f"{rep['fraction_of_mechanical']:.2g}× {rep['chosen_by'].replace('_', '-')} limit")
         self.dtype = np.dtype(config.run.dtype)
@@ -259,7 +188,12 @@ class Simulation:
         self.relax_report = None
         self.startup = None  # relaxation wall time and peak memory, when this session relaxed
         self.status = "running"
-        self._faults = _Faults(None, None, self.log)
+        self.hooks = RunHooks()  # observers at fixed points of the loop (none in production; see RunHooks)
+
+    @property
+    def dt(self) -> float:
+        """Δt (ξ/c_s): ``self.clock.dt``."""
+        return self.clock.dt
 
     # ------------------------------------------------------------------ state
     def _initial(self):
@@ -305,7 +239,7 @@ class Simulation:
     def _checkpoint(self, state):
         if self.rundir is None:
             return
-        self._faults.hit("kill-before-checkpoint")
+        self.hooks.call("before_checkpoint", self, state)
         save_checkpoint(self.rundir.checkpoints, state, {"relaxation": self.relax_report},
                         keep=self.cfg.output.keep_checkpoints, config=self.cfg)
 
@@ -313,7 +247,7 @@ class Simulation:
     def _observe(self, state) -> dict:
         ex = state.extra
         h = self.grid.spacing
-        t = state.step * self.dt
+        t = self.clock.now(state)
         # the crack's own front (damage not connected to it is an event), with the jump guard
         prev = {"t": ex["tip_t"][-1], "x": ex["x_tip"], "y": ex["y_tip"]} if ex.get("tip_t") else None
         tip, new_events = track_tip(state.phi, h, ex["x0"], self.setup.y0, t, prev, ex.setdefault("events", []),
@@ -373,7 +307,7 @@ class Simulation:
         status, what, j, i = bad
         x = state.extra["x0"] + i * self.grid.spacing
         y = self.setup.y0 + j * self.grid.spacing
-        msg = (f"{what} at step {state.step}, t = {state.step * self.dt:.6g} ξ/c_s, node (j={j}, i={i}) "
+        msg = (f"{what} at step {state.step}, t = {self.clock.now(state):.6g} ξ/c_s, node (j={j}, i={i}) "
                f"x = {x:.4g} ξ, y = {y:.4g} ξ; the last good checkpoint is kept")
         if self.rundir is not None:
             import io
@@ -390,11 +324,19 @@ class Simulation:
     # ------------------------------------------------------------------ loop
     def run(self) -> dict:
         """Run to a stopping rule (or the end of a resumed run); returns the summary."""
-        self._faults = _Faults(os.environ.get(FAULT_ENV), self.rundir.path if self.rundir else None, self.log)
+        added = []
+        if os.environ.get(FAULT_ENV):  # the reliability tests' fault injection (test machinery, never in production)
+            from .testing.faults import install
+
+            added.append(install(self))
         try:
             return self._run()
         finally:
-            self._faults.disarm()
+            try:
+                self.hooks.call("on_end", self)
+            finally:
+                for hook in added:
+                    self.hooks.remove(hook)
 
     def _run(self) -> dict:
         cfg = self.cfg
@@ -428,9 +370,9 @@ class Simulation:
                 row = self._observe(state)
                 ts.append(self._row(row))
                 if fw is not None:
-                    fw.append(state, state.step * self.dt, state.step, state.extra["x0"])
+                    fw.append(state, self.clock.now(state), state.step, state.extra["x0"])
                 self._checkpoint(state)
-        stepper = make_stepper(self.backend, self.params, self.grid, self.dt, self.setup.boundaries,
+        stepper = make_stepper(self.backend, self.params, self.grid, self.clock.dt, self.setup.boundaries,
                                self.setup.damping_profile(state.extra["x0"], state.extra["x_tip"]),
                                phi_substeps=cfg.time.phi_substeps, check_stability=False)
         ck_every = max(self.every, int(math.ceil(cfg.output.checkpoint_every / self.every)) * self.every)
@@ -458,7 +400,7 @@ class Simulation:
                     with np.errstate(all="ignore"):  # a blow-up is reported once, by _check_health
                         stepper.step(state, n)
                     steps_done += n
-                    self._faults.nan(state)
+                    self.hooks.call("after_step", self, state)
                     self._check_health(state)  # non-finite values, before any diagnostic meets them
                     row = self._observe(state)
                     self._check_health(state, row)  # runaway
@@ -470,7 +412,7 @@ class Simulation:
                     self._maybe_kick(state, row)
                     state.extra["wall"] = wall_prev + (_time.perf_counter() - wall0)
                     if ts is not None:
-                        self._faults.row(self.rundir.timeseries, row, self.columns)
+                        self.hooks.call("before_row", self, row)
                         ts.append(self._row(row))
                         if fw is not None and self._snapshot_due(state.step, n):
                             fw.append(state, row["t"], state.step, state.extra["x0"])
@@ -490,7 +432,7 @@ class Simulation:
                 self._checkpoint(state)
                 if fw is not None and not (fw.count and fw.steps()[-1] == state.step):
                     try:  # the final state, so that the figures (and fields.zarr) show the result
-                        fw.append(state, state.step * self.dt, state.step, state.extra["x0"])
+                        fw.append(state, self.clock.now(state), state.step, state.extra["x0"])
                     except OutputError as exc:  # the checkpoint above is what matters
                         self.log(f"fields: final snapshot not written ({exc})")
             summary = self._summary(state, reason, wall, steps_done)
@@ -543,8 +485,8 @@ class Simulation:
         if step == 0:
             return True
         n = (step % self.every or self.every) if n is None else n
-        fe, t = self.fields_every, step * self.dt
-        return fe <= n * self.dt or math.floor(t / fe + 1e-9) > math.floor((t - n * self.dt) / fe + 1e-9)
+        fe, t, span = self.fields_every, self.clock.at(step), self.clock.span(n)
+        return fe <= span or math.floor(t / fe + 1e-9) > math.floor((t - span) / fe + 1e-9)
 
     def _fields_attrs(self) -> dict:
         """fields.zarr's root attributes: model parameters, configuration and hash, snapshot interval."""
@@ -554,7 +496,7 @@ class Simulation:
     def _stop_reason(self, state, wall0):
         cfg = self.cfg
         ex = state.extra
-        t = state.step * self.dt
+        t = self.clock.now(state)
         d = (ex["x_tip"] - ex["x_tip0"]) / self.setup.height if np.isfinite(ex["x_tip"]) else 0.0
         if d >= cfg.run.max_distance:
             return "finished", f"crack ran d/H = {d:.3f} ≥ {cfg.run.max_distance:g}"
@@ -575,12 +517,10 @@ class Simulation:
     def _split_check(self, state):
         """run.stop_after_split: on ticks that cross a multiple of SPLIT_CHECK_INTERVAL (a function of the
         step alone, so a resumed run checks at the same steps), the reason to stop or None."""
-        t, t_prev = state.step * self.dt, (state.step - self.every) * self.dt
+        t, t_prev = self.clock.now(state), self.clock.at(state.step - self.every)
         k = SPLIT_CHECK_INTERVAL
         if math.floor(t / k + 1e-9) <= math.floor(t_prev / k + 1e-9):
             return None
-        from .analysis import snapshot_split
-
         try:
             si = snapshot_split(np.asarray(state.phi, dtype=np.float64), self.setup, state.extra["x0"])
         except Exception:  # noqa: BLE001 - a degenerate field is "not split"
@@ -660,7 +600,7 @@ class Simulation:
                           left(run.max_steps - step, steps_rate), f"step {step}/{run.max_steps}"))
         if run.max_time is not None:
             rules.append(("max_time", min(1.0, t / run.max_time) if run.max_time > 0 else 1.0,
-                          left(run.max_time - t, steps_rate * self.dt), f"t {t:.4g}/{run.max_time:g}"))
+                          left(run.max_time - t, self.clock.span(steps_rate)), f"t {t:.4g}/{run.max_time:g}"))
         if run.wall_clock_limit is not None:
             used = now - self._prog_wall0
             rules.append(("wall_clock_limit", min(1.0, used / run.wall_clock_limit) if run.wall_clock_limit > 0
@@ -714,7 +654,7 @@ class Simulation:
             "status": self.status,
             "reason": reason,
             "step": state.step,
-            "t": state.step * self.dt,
+            "t": self.clock.now(state),
             "x_tip": ex.get("x_tip"),
             "y_tip": ex.get("y_tip"),
             "v": ex.get("v"),

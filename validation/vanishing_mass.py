@@ -33,7 +33,7 @@ import numpy as np
 
 from dynfrac.kernels import Boundaries, Grid, State
 from dynfrac.kernels.cpu import CpuStepper
-from dynfrac.kernels.reference import element_F
+from dynfrac.kernels.operators import element_F
 from dynfrac.model import ModelParameters, delta_y_from_load
 
 GRID = Grid(161, 81, 0.2)
@@ -47,8 +47,9 @@ SAMPLE = 0.25  # ξ/c_s between measurements
 
 
 def params_for(g_delta: float) -> ModelParameters:
+    # below G_DELTA_MIN on purpose: this study is what that bound comes from
     return ModelParameters(energy="neo-hookean", degradation="kkl", kinetic="g_delta", g_delta=g_delta,
-                           e_c=0.1, beta=0.28)
+                           e_c=0.1, beta=0.28, allow_unstable_g_delta=True)
 
 
 def initial_state(params: ModelParameters) -> tuple[State, float]:

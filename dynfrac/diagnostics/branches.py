@@ -370,6 +370,17 @@ def split_info(phi: np.ndarray, spacing: float, x0: float = 0.0, y0: float = 0.0
     return SplitInfo(True, len(br), sx, sy, half, (a_lo, a_hi), bool(sym), vx, vy, br)
 
 
+def snapshot_split(phi, setup, x0: float) -> SplitInfo:
+    """``split_info`` of a φ snapshot (ny, nx) whose column 0 is at ``x0`` (ξ), as the run and the analysis
+    read it: the whole strip, or the centred crack's right half only (x ≥ x_centre; branches run in +x).
+    ``setup``: the run's setup object (its grid spacing, y0, name and, for the centred crack, centre_col)."""
+    h = setup.grid.spacing
+    if getattr(setup, "name", "") == "centered":
+        i_c = int(setup.centre_col)
+        phi, x0 = phi[:, i_c:], x0 + i_c * h
+    return split_info(phi, h, x0, setup.y0)
+
+
 def branch_half_angle(phi: np.ndarray, spacing: float, window: tuple[float, float] = (5.0, 30.0), *,
                       x0: float = 0.0, y0: float = 0.0, level: float = 0.5, min_length: float = 1.0,
                       symmetry_tol: float = 4.0) -> tuple[float, bool, tuple]:

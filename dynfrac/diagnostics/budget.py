@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kernels.reference import laplacian
+from ..kernels.operators import laplacian
 from ..model import DEGRADATIONS, KINETICS
 
 

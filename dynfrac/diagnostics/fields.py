@@ -9,7 +9,7 @@ linearisation (``StrainEnergy.linearisation``) and e^nl = e − e^le,
 
     r(F) = ‖∂e^nl/∂F‖ / ‖∂e^le/∂F‖ ,     ‖·‖ the Frobenius norm,
 
-evaluated at element centres on the scheme's F (``reference.element_F``);
+evaluated at element centres on the scheme's F (``kernels.operators.element_F``);
 𝒜 = Δ² × the number of elements with r > ½ *in intact material* — elements
 whose corner-mean φ exceeds ``phi_min`` (½), i.e. outside the broken crack and
 the inner process zone, where g would otherwise scale both stresses alike and
@@ -23,7 +23,7 @@ import numpy as np
 
 from ..kernels.common import Grid, State
 from ..kernels.pointwise import stress_on
-from ..kernels.reference import corner_mean, discrete_energies, element_F
+from ..kernels.operators import corner_mean, discrete_energies, element_F
 from ..model import ENERGIES, ModelParameters
 
 
@@ -98,7 +98,7 @@ def eps_yy_ahead(ux, uy, spacing: float, tip_x: float, y_row: float = 0.0, *, x0
 
 def energy_budget(state_arrays, params: ModelParameters, spacing: float, *, dissipated: float | None = None
                   ) -> dict[str, float]:
-    """The scheme's discrete energies (``reference.discrete_energies``; μ ξ² per unit thickness).
+    """The scheme's discrete energies (``kernels.operators.discrete_energies``; μ ξ² per unit thickness).
 
     ``state_arrays``: a ``State`` or a mapping with phi, ux, uy, vx, vy. Returns T, U_strain, U_grad, U_w,
     U, and E = T + U; with ``dissipated`` (Σ 2D Δt, e.g. ``State.dissipated``) also dissipated and

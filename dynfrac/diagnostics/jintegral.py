@@ -26,7 +26,7 @@ default (elastic + kinetic only) gives 𝒥 = v Γ(v), the paper's Γ(v) = 𝒥/
 Away from the wake both choices agree (φ = 1 there).
 
 Discretisation (consistent with the scheme, §A.1): every density on the
-contour is taken at element centres — F from ``reference.element_F``,
+contour is taken at element centres — F from ``kernels.operators.element_F``,
 P = g_e ∂e/∂F with g_e the corner mean of g (``pointwise.stress_on``), U = g_e e(F),
 T and ∂_t u from the corner means of ½ f|v|² and of v. The box sides are
 snapped to the nearest lines of element centres, the corners included, and
@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kernels.pointwise import energy_on, stress_on
-from ..kernels.reference import corner_mean, element_F
+from ..kernels.operators import corner_mean, element_F
 from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
 
 

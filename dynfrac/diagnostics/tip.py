@@ -37,6 +37,12 @@ EVENT_RADIUS = 5.0
 SAVGOL_WINDOW = 4.0
 #: at most this many events are kept (the first ones)
 MAX_EVENTS = 200
+#: ξ/c_s: the run's tip speed is the least-squares slope of x_tip(t) over this trailing window
+#: (``smoothed_velocity``; the analysis' centred speeds of the Γ series use the same width)
+VELOCITY_WINDOW = 1.0
+#: ξ/c_s: v_max ignores the first moments, while the seeded φ profile relaxes (the run's own v_max and
+#: the analysis' ``speed_report(transient=...)``)
+TRANSIENT_TIME = 2.0
 
 _EIGHT = np.ones((3, 3), dtype=int)
 

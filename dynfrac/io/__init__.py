@@ -17,7 +17,9 @@ from .checkpoint import (
     read_checkpoint,
     save_checkpoint,
 )
-from .config import (
+# The configuration lives in dynfrac.config; these re-exports keep `from dynfrac.io import load_config,
+# config_from_dict, Config, …` working (users' scripts, validation/, tests and the rest of the package use them).
+from ..config import (
     HASH_EXCLUDED_KEYS,
     SECTIONS,
     Config,

@@ -188,7 +188,7 @@ def save_checkpoint(
         raise ValueError(f"state arrays must share one shape and dtype, got shapes {shapes}, dtypes {dtypes}")
     full = dict(meta or {})
     if config is not None:
-        from .config import config_hash, config_to_toml
+        from ..config import config_hash, config_to_toml
 
         full.setdefault("config_hash", config_hash(config))
         full.setdefault("config_toml", config_to_toml(config))
@@ -277,7 +277,7 @@ def load_latest_checkpoint(
     ``force``, in which case the difference is only reported.
     """
     if expected_hash is None and expected_config is not None:
-        from .config import config_hash
+        from ..config import config_hash
 
         expected_hash = config_hash(expected_config)
     report: list[str] = []
@@ -314,7 +314,7 @@ def _differing_keys(meta: dict, expected_config) -> tuple[list[str], str]:
         return [], "the checkpoint stores no configuration"
     if expected_config is None:
         return [], "no current configuration given to compare with"
-    from .config import ConfigError, config_from_toml, diff_configs
+    from ..config import ConfigError, config_from_toml, diff_configs
 
     try:
         stored = config_from_toml(toml_text, source="checkpoint config")

@@ -52,7 +52,7 @@ def netcdf_engine() -> str:
 
 def _run_meta(run_dir: Path, ds) -> tuple[object, dict]:
     """(Config, model-parameter dict) of a run: fields.zarr's attributes, else config.toml / summary.json."""
-    from .config import config_from_toml, load_config
+    from ..config import config_from_toml, load_config
 
     text = ds.attrs.get("config")
     cfg = config_from_toml(text, source="fields.zarr") if text else load_config(run_dir / "config.toml")
@@ -70,7 +70,7 @@ def to_dataset(run_dir: str | Path):
     import xarray as xr
 
     from ..plots import node_strain_energy
-    from .config import config_hash
+    from ..config import config_hash
     from .fields import open_fields
 
     run_dir = Path(run_dir)

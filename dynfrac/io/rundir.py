@@ -11,7 +11,7 @@
       figures/
       summary.json       written atomically at the end (write_summary)
 
-:meth:`RunDirectory.create` takes a validated :class:`~dynfrac.io.config.Config`,
+:meth:`RunDirectory.create` takes a validated :class:`~dynfrac.config.Config`,
 so a directory is only ever made for a configuration that passed validation.
 """
 from __future__ import annotations
@@ -144,7 +144,7 @@ class RunDirectory:
         :func:`config_hash` differs, raises :class:`ConfigMismatch` unless
         ``force``, which keeps the old file as ``config.replaced-<UTC time>.toml``.
         """
-        from .config import Config, ConfigError, config_hash, config_to_toml, diff_configs, load_config
+        from ..config import Config, ConfigError, config_hash, config_to_toml, diff_configs, load_config
 
         if not isinstance(config, Config):
             raise TypeError(f"RunDirectory.create needs a validated dynfrac.io.Config, got {type(config).__name__}")
@@ -197,7 +197,7 @@ class RunDirectory:
 
     def load_config(self):
         """The Config stored in config.toml."""
-        from .config import load_config
+        from ..config import load_config
 
         return load_config(self.config)
 
@@ -343,7 +343,7 @@ def plan_run_dir(path: str | Path, config, *, resume: bool = False, force: bool 
     :class:`~dynfrac.io.checkpoint.CheckpointMismatch` (each a one-line message).
     """
     from .checkpoint import CheckpointMismatch, _differing_keys
-    from .config import ConfigError, config_hash, diff_configs, load_config
+    from ..config import ConfigError, config_hash, diff_configs, load_config
 
     p = Path(path)
     kind = classify_run_dir(p)

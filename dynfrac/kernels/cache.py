@@ -81,6 +81,7 @@ def _source(template: str, energy: str, degradation: str, kinetic: str) -> str:
         bindings = bindings.replace("_numpy_error_model(", "(")
     text = text.replace(_PLACEHOLDER, bindings)
     text = text.replace("from .common import", "from dynfrac.kernels.common import")
+    text = text.replace("from .stencil import", "from dynfrac.kernels.stencil import")
     text = text.replace("_OPTS = dict(", "_OPTS = dict(cache=True, ")
     head = _HEADER.format(template=template, energy=energy, degradation=degradation, kinetic=kinetic)
     # the template's own `from __future__` line must stay first: put the header after it
@@ -98,6 +99,7 @@ def _digest(template: str, text: str) -> str:
         h.update(p.name.encode())
         h.update(p.read_bytes())
     h.update((_HERE / "common.py").read_bytes())
+    h.update((_HERE / "stencil.py").read_bytes())
     h.update(f"{numba.__version__}|{np.__version__}|{sys.version_info[:3]}".encode())
     return h.hexdigest()[:16]
 

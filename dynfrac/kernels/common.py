@@ -131,6 +131,39 @@ class State:
 
 
 @dataclass(frozen=True)
+class Clock:
+    """The run's clock: t = step · Δt (ξ/c_s), the one place that formula is written.
+
+    Why a clock of Δt alone, the step read from the state: the step count already has one owner,
+    ``State.step`` — the steppers advance it and checkpoints store it (their format is unchanged) — so a
+    clock that kept its own step would be a second counter to keep in sync (and to get wrong on resume).
+    Why not ``State.t``: a State is also made and stepped without a run (the kernel tests, the relaxation,
+    a checkpoint being read), where no Δt belongs to it, and Δt is the configuration's (``time.dt``),
+    handed to the stepper, not a field of the state. And t is never accumulated (t += Δt would drift in
+    the last bits): ``at(step)`` is the exact product, so a run resumed at step n has the same t, bit for
+    bit, as the uninterrupted one.
+
+    ``Simulation.clock`` is the run's; ``clock.now(state)`` its current time, ``clock.at(step)`` the time
+    of any step (schedules: the previous tick, a snapshot's due time), ``clock.span(n)`` the duration of
+    n steps.
+    """
+
+    dt: float
+
+    def at(self, step: int) -> float:
+        """t of step ``step``: step · Δt."""
+        return step * self.dt
+
+    def now(self, state: "State") -> float:
+        """t of ``state`` (at its ``step``)."""
+        return state.step * self.dt
+
+    def span(self, nsteps) -> float:
+        """The duration of ``nsteps`` steps: nsteps · Δt (also for a rate in steps per unit wall time)."""
+        return nsteps * self.dt
+
+
+@dataclass(frozen=True)
 class StepConstants:
     """Scalars of one step, all dimensionless (see dynfrac.model.parameters)."""
 

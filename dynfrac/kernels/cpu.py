@@ -154,7 +154,7 @@ class CpuStepper:
 
     def _substeps(self, s: State, ja: int, jb: int, second: bool):
         """φ_{c+1} on the band [ja, jb) by ``phi_substeps`` forward-Euler sub-steps with u_c, v_c frozen:
-        returns (rows ja − 1 … jb of it, per-row Σ G Δφ)."""
+        returns rows ja − 1 … jb of it."""
         c = self.const
         left, right = self.boundaries.codes
         k_ = self.kernels
@@ -163,21 +163,19 @@ class CpuStepper:
         if getattr(self, "_band_key", None) != key:
             self._band_key = key
             self._band = (np.empty((nb, nx)), np.empty((nb, nx), s.dtype), np.empty((nb, nx), s.dtype),
-                          np.empty((nb + 2, nx), s.dtype), np.empty((nb + 2, nx), s.dtype), np.zeros(nb),
-                          np.empty((nb, nx)))
-        be, bvx, bvy, a, b, bred, gb = self._band
+                          np.empty((nb + 2, nx), s.dtype), np.empty((nb + 2, nx), s.dtype))
+        be, bvx, bvy, a, b = self._band
         k_._phi_prepare(s.phi, s.ux, s.uy, s.vx, s.vy, ja, jb, left, right, c.dt, c.spacing, c.g_delta,
                      c.j_min, second, min(self.nblocks, nb), self._buffers(s)[1][0], be, bvx, bvy)
         a[...] = s.phi[ja - 1:jb + 1]
         b[0], b[-1] = a[0], a[-1]
-        bred[:] = 0.0
         k = self.phi_substeps
         chidt = c.chi * c.dt / k
         for _ in range(k):
-            k_._phi_substep(a, b, be, bvx, bvy, gb, left, right, c.kappa, chidt, c.e_c, c.g_delta,
-                         1.0 / (c.spacing * c.spacing), bred)
+            k_._phi_substep(a, b, be, bvx, bvy, left, right, c.kappa, chidt, c.e_c, c.g_delta,
+                            1.0 / (c.spacing * c.spacing))
             a, b = b, a
-        return a, bred
+        return a
 
     def step(self, s: State, nsteps: int = 1) -> State:
         """Advance ``s`` by ``nsteps`` steps in place (its φ, u, v arrays are swapped with the
@@ -198,16 +196,16 @@ class CpuStepper:
         done = 0
         try:
             for n in range(nsteps):
-                ja, jb, sub, sub_red = 0, 0, none, red
+                ja, jb, sub = 0, 0, none
                 if self.phi_substeps > 1:
                     band = band_from_row_minima(rmin)
                     if band is not None:
                         ja, jb = band
-                        sub, sub_red = self._substeps(s, ja, jb, n > 0)
+                        sub = self._substeps(s, ja, jb, n > 0)
                 k_._sweep(s.phi, s.ux, s.uy, s.vx, s.vy, s.ax, s.ay,
                        sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"], etas, spans, left, right,
                        c.dt, c.spacing, c.kappa, c.chi, c.e_c, c.g_delta, c.j_min, n > 0, self.nblocks,
-                       scr, scr_s, red, ja, jb, sub, sub_red, rmin, self.phi_substeps > 1)
+                       scr, scr_s, red, ja, jb, sub, rmin, self.phi_substeps > 1)
                 self._swap(s, sp)
                 s.dissipated += float(red.sum()) * h2
                 s.step += 1

@@ -14,6 +14,7 @@ import numpy as np
 from numba import prange
 
 from .common import MIRROR
+from .stencil import beeman_u, corner_F, phi_euler, phi_rate, released_local
 
 #: bound in the generated module (``dynfrac.kernels.cache.kernel_module``)
 energy_fn = stress_fn = degr_fn = kin_fn = None
@@ -29,7 +30,8 @@ _G1, _IF1 = 0, 2
 _E, _Q, _GE1, _GE2 = 4, 6, 18, 20
 # node rows of φ_{c+1} (ring of 2): g, 1/f, (f(φ_{c+1}) − f(φ_c))/(Δt f(φ_{c+1}))
 _G2, _IF2, _RF = 22, 24, 26
-# node row: η∇²v_c (x, y); the φ rate G of the row just updated (for the dissipation G·Δφ)
+# node row: η∇²v_c (x, y); the local part of the energy the φ update of the row just updated released
+# (``_phi_row``, summed with the gradient part by ``_booked_row``)
 _LX, _LY, _GR = 28, 29, 30
 _NR = 31
 # --- per-block scratch rows (``scratch_s``, in the state's precision) ----------
@@ -74,14 +76,10 @@ def _elem_row(ux, uy, phi, m, inv, j_min, g_delta, c5, out, se, sq,
         out[sif, 0] = c5 / f
         gprev = g
     for i in range(ne):
-        a, b = np.float64(ux[m, i]), np.float64(ux[m, i + 1])  # corners: a b below, c d above
-        c, d = np.float64(ux[m + 1, i]), np.float64(ux[m + 1, i + 1])
-        Fxx = 1.0 + ((b - a) + (d - c)) * inv
-        Fxy = ((c - a) + (d - b)) * inv
-        a, b = np.float64(uy[m, i]), np.float64(uy[m, i + 1])  # corners: a b below, c d above
-        c, d = np.float64(uy[m + 1, i]), np.float64(uy[m + 1, i + 1])
-        Fyx = ((b - a) + (d - c)) * inv
-        Fyy = 1.0 + ((c - a) + (d - b)) * inv
+        Fxx, Fxy, Fyx, Fyy = corner_F(  # corners: lower row m (left, right), upper row m + 1
+            np.float64(ux[m, i]), np.float64(ux[m, i + 1]), np.float64(ux[m + 1, i]), np.float64(ux[m + 1, i + 1]),
+            np.float64(uy[m, i]), np.float64(uy[m, i + 1]), np.float64(uy[m + 1, i]), np.float64(uy[m + 1, i + 1]),
+            inv)
         if energy:
             out[se, i] = energy_fn(Fxx, Fxy, Fyx, Fyy, j_min)
         Pxx, Pxy, Pyx, Pyy = stress_fn(Fxx, Fxy, Fyx, Fyy, j_min)
@@ -166,7 +164,8 @@ def _damping_span(vs, rl, rc, ru, etas, a, b, sc, sl):
 def _phi_row(phi0, r, sc, el, eu, vs, rv, dst, rd, sgl, sg2, sif2, srf, sge, left, right,
              kappa, chidt, e_c, g_delta, ih2, idt, inv, ja, jb, sub, sub_on):
     """φ_{c+1} on node row r → dst[rd] (stored precision), and g, 1/f, rate/f of it → sc rows;
-    also g_e/(2Δ) of element row r−1 → sc[sge] (node row r−1's g in sc[sgl]) and the rate G → sc[_GR].
+    also g_e/(2Δ) of element row r−1 → sc[sge] (node row r−1's g in sc[sgl]) and the local part of the
+    released energy, −Δg e − Δw e_c + ½|v|² f0 (f − f0)/f (``reference.booked_dissipation``) → sc[_GR].
     Rows of the sub-stepped band [ja, jb) take φ_{c+1} from ``sub`` (row r − ja + 1, see ``_phi_substep``);
     with ``sub_on`` the rows outside it take one step without the κ∇²φ term (``reference.phi_band``)."""
     nx = phi0.shape[1]
@@ -184,15 +183,13 @@ def _phi_row(phi0, r, sc, el, eu, vs, rv, dst, rd, sgl, sg2, sif2, srf, sge, lef
                + np.float64(phi0[r - 1, i]) - 4.0 * p) * ih2
         vx = np.float64(vs[_VX + rv, i])
         vy = np.float64(vs[_VY + rv, i])
-        G = kap * lap - dg0 * e_node - dw0 * e_c + 0.5 * df0 * (vx * vx + vy * vy)
-        pn = p + chidt * G
-        pn = p if pn > p else pn  # irreversibility
-        pn = pn if pn > 0.0 else 0.0  # and φ ≥ 0 (see reference.py)
+        v2 = vx * vx + vy * vy
+        pn = phi_euler(p, chidt, phi_rate(kap, lap, dg0, e_node, dw0, e_c, df0, v2))
         dst[rd, i] = sub[rb, i] if inband else pn
-        sc[_GR, i] = G
         g, dg, w, dw = degr_fn(np.float64(dst[rd, i]))
         f, df = kin_fn(g, dg, g_delta)
         fi = 1.0 / f
+        sc[_GR, i] = released_local(g0, g, w0, w, f0, fi, f, e_node, e_c, v2)
         sc[sg2, i] = g
         sc[sif2, i] = fi
         sc[srf, i] = (f - f0) * idt * fi
@@ -210,15 +207,32 @@ def _phi_row(phi0, r, sc, el, eu, vs, rv, dst, rd, sgl, sg2, sif2, srf, sge, lef
 
 
 @numba.njit(fastmath={"reassoc"}, **_HELP)
-def _dissipation(phi1, phi0, r, sc):
-    """Σ_interior G (phi1[r] − phi0[r]) (G in sc[_GR]): the energy the φ update released, h² aside —
-    (Δφ)²/(χΔt) where no clamp acts, and consistent where the φ ≥ 0 clamp does. A vectorised sum
-    (reassociated, but in an order that depends only on the row length, so every block computes a
-    row's sum identically)."""
+def _booked_row(phi0, r, p1, rp, b1, rb, top, sc, hk):
+    """The energy the φ update of node row r released (Δ² aside, ``reference.booked_dissipation``): the local
+    parts in sc[_GR] summed, less hk = ½κ/Δ² times the change of Σ(φ_a − φ_b)² over the row's edges — its
+    horizontal edges, the vertical ones to row r − 1 (interior columns) and, for the last interior row
+    (``top``), those to the held row r + 1. φ_{c+1} of row r is p1[rp], of row r − 1 b1[rb]; held rows keep
+    φ_c. A vectorised sum (reassociated, in an order that depends only on the row length, so every block
+    computes a row's sum identically)."""
+    nx = phi0.shape[1]
     s = 0.0
-    for i in range(1, phi0.shape[1] - 1):
-        s += sc[_GR, i] * (np.float64(phi1[r, i]) - np.float64(phi0[r, i]))
-    return s
+    for i in range(1, nx - 1):
+        s += sc[_GR, i]
+    e = 0.0
+    for i in range(nx - 1):
+        d1 = np.float64(p1[rp, i + 1]) - np.float64(p1[rp, i])
+        d0 = np.float64(phi0[r, i + 1]) - np.float64(phi0[r, i])
+        e += d1 * d1 - d0 * d0
+    for i in range(1, nx - 1):
+        d1 = np.float64(p1[rp, i]) - np.float64(b1[rb, i])
+        d0 = np.float64(phi0[r, i]) - np.float64(phi0[r - 1, i])
+        e += d1 * d1 - d0 * d0
+    if top:
+        for i in range(1, nx - 1):
+            d1 = np.float64(phi0[r + 1, i]) - np.float64(p1[rp, i])
+            d0 = np.float64(phi0[r + 1, i]) - np.float64(phi0[r, i])
+            e += d1 * d1 - d0 * d0
+    return s - hk * e
 
 
 @numba.njit(fastmath={"nnan", "reassoc"}, **_HELP)
@@ -248,8 +262,8 @@ def _first_force(sc, ql, qu, gl, gu, sif2, srf, vs, rv, ux0, uy0, ax, ay, ux1, u
         any_ = _div(sc, ql + 2, qu + 2, gl, gu, i) * fi + ty
         apx = np.float64(ax[j, i])
         apy = np.float64(ay[j, i])
-        ux1[j, i] = np.float64(ux0[j, i]) + vx * dt + (4.0 * anx - apx) * dt6
-        uy1[j, i] = np.float64(uy0[j, i]) + vy * dt + (4.0 * any_ - apy) * dt6
+        ux1[j, i] = beeman_u(np.float64(ux0[j, i]), vx, anx, apx, dt, dt6)
+        uy1[j, i] = beeman_u(np.float64(uy0[j, i]), vy, any_, apy, dt, dt6)
         vx1[j, i] = vx + (5.0 * tx + 8.0 * anx - apx) * dt12
         vy1[j, i] = vy + (5.0 * ty + 8.0 * any_ - apy) * dt12
         ax[j, i] = anx
@@ -294,10 +308,11 @@ def _copy_row(src, r, dst, rd):
 def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
            phi1, ux1, uy1, vx1, vy1,
            etas, spans, left, right, dt, h, kappa, chi, e_c, g_delta, j_min,
-           second, nblocks, scratch, scratch_s, red, ja, jb, sub, sub_red, rmin, sub_on):
+           second, nblocks, scratch, scratch_s, red, ja, jb, sub, rmin, sub_on):
     """One sweep: (φ_c, u_c, v_c partial if ``second`` else complete, a_{c−1})
-    → (φ_{c+1}, u_{c+1}, v_{c+1} partial, a_c in place); red[r] = Σ_row G Δφ; rmin[r] = min_row φ_{c+1}.
-    Node rows [ja, jb) take φ_{c+1} from ``sub`` and their Σ G Δφ from ``sub_red`` (``_phi_substeps``)."""
+    → (φ_{c+1}, u_{c+1}, v_{c+1} partial, a_c in place); red[r] = the energy row r's φ update released
+    (``_booked_row``, Δ² aside); rmin[r] = min_row φ_{c+1}. Node rows [ja, jb) take φ_{c+1} from ``sub``
+    (``CpuStepper._substeps``)."""
     ny, nx = phi0.shape
     nint = ny - 2
     inv = 0.5 / h
@@ -307,6 +322,7 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
     dt6 = dt * dt / 6.0
     dt12 = dt / 12.0
     c5 = 5.0 * dt / 12.0
+    hk = 0.5 * kappa * ih2
     for b in prange(nblocks):
         if b == 0:
             for src, dst in ((phi0, phi1), (ux0, ux1), (uy0, uy1), (vx0, vx1), (vy0, vy1)):
@@ -363,7 +379,9 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
                          _IF2 + q, _RF + q, _GE2 + ql, left, right, kappa, chidt, e_c, g_delta, ih2, idt, inv,
                          ja, jb, sub, sub_on)
                 if own:
-                    red[k] = sub_red[k - ja] if (k >= ja and k < jb) else _dissipation(phi1, phi0, k, sc)
+                    # φ_{c+1} of row k − 1: this block's (phi1), the halo row (ss[_PH]) or a held row (φ_c)
+                    b1, rb = (phi1, k - 1) if k - 1 >= j0 else ((ss, _PH) if k - 1 >= 1 else (phi0, 0))
+                    red[k] = _booked_row(phi0, k, phi1, k, b1, rb, k == ny - 2, sc, hk)
                     rmin[k] = _row_min(phi1, k)
             else:
                 _g_row(phi0, k, g_delta, sc, _G2 + q, _IF2 + q, 1.0)
@@ -438,19 +456,11 @@ def _phi_prepare(phi, ux, uy, vx, vy, ja, jb, left, right, dt, h, g_delta,
                 _copy_row(vy, r, bvy, lr)
 
 
-@numba.njit(fastmath={"reassoc"}, **_HELP)
-def _band_dissipation(gb, dst, src, lr):
-    """Σ_interior G (dst[lr] − src[lr]) of a band row, G in gb[lr − 1] (vectorised, order fixed by nx)."""
-    s = 0.0
-    for i in range(1, src.shape[1] - 1):
-        s += gb[lr - 1, i] * (np.float64(dst[lr, i]) - np.float64(src[lr, i]))
-    return s
-
-
 @numba.njit(**_OPTS)
-def _phi_substep(src, dst, be, bvx, bvy, gb, left, right, kappa, chidt, e_c, g_delta, ih2, red):
+def _phi_substep(src, dst, be, bvx, bvy, left, right, kappa, chidt, e_c, g_delta, ih2):
     """One forward-Euler φ sub-step (irreversibility, φ ≥ 0) on the band: src, dst hold node rows
-    ja − 1 … jb (the first and last are held at φ_c); red[r − ja] += Σ_row G Δφ (G kept in gb)."""
+    ja − 1 … jb (the first and last are held at φ_c). (The energy released is booked once per step, from
+    φ_c and φ_{c+1}, by ``_booked_row``: the sub-steps' exact changes telescope.)"""
     nb, nx = src.shape[0] - 2, src.shape[1]
     for lr in prange(1, nb + 1):
         for i in range(1, nx - 1):
@@ -461,11 +471,6 @@ def _phi_substep(src, dst, be, bvx, bvy, gb, left, right, kappa, chidt, e_c, g_d
                    + np.float64(src[lr - 1, i]) - 4.0 * p) * ih2
             vx = np.float64(bvx[lr - 1, i])
             vy = np.float64(bvy[lr - 1, i])
-            G = kappa * lap - dg0 * be[lr - 1, i] - dw0 * e_c + 0.5 * df0 * (vx * vx + vy * vy)
-            pn = p + chidt * G
-            pn = p if pn > p else pn
-            dst[lr, i] = pn if pn > 0.0 else 0.0
-            gb[lr - 1, i] = G
-        red[lr - 1] += _band_dissipation(gb, dst, src, lr)
+            dst[lr, i] = phi_euler(p, chidt, phi_rate(kappa, lap, dg0, be[lr - 1, i], dw0, e_c, df0, vx * vx + vy * vy))
         dst[lr, 0] = dst[lr, 1] if left == MIRROR else src[lr, 0]
         dst[lr, nx - 1] = dst[lr, nx - 2] if right == MIRROR else src[lr, nx - 1]

@@ -9,11 +9,12 @@ force evaluations):
 * ``pass1``: F and e of every element from u_n, the φ update (forward Euler
   + irreversibility), g(φ_{n+1}) averaged on elements, the first force
   ∇·P(u_n, φ_{n+1}), a_n (stored in place of a_{n−1}), u_{n+1} and the
-  velocity's partial Beeman sum, and the block's share of Σ G Δφ (the dissipated energy);
+  velocity's partial Beeman sum, and the block's share of the energy the φ update released
+  (``reference.booked_dissipation``, exact at frozen u and momentum);
 * with ``phi_substeps`` = k > 1, before pass 1: the row minima of φ_n, the damaged band
   (``reference.phi_band``, found on the device), e at the band's nodes and k sub-step launches of
-  φ on it (u_n, v_n frozen; their Σ G Δφ accumulated per node); pass 1 then takes φ_{n+1} of the
-  band's rows from the sub-steps;
+  φ on it (u_n, v_n frozen); pass 1 then takes φ_{n+1} of the band's rows from the sub-steps (and books
+  their released energy with the rest: the sub-steps' exact changes telescope);
 * ``pass2``: the second force ∇·P(u_{n+1}, φ_{n+1}) and v_{n+1}.
 
 Layout: one thread per interior node, 2-D blocks of ``block = (bx, by)``
@@ -29,7 +30,7 @@ Device memory: φ, u_x, u_y, v_x, v_y as one (5, ny, nx) array, twice (the two
 buffers alternate between steps; rows 0 and ny−1 and 'fixed' columns are
 identical in both and never written), a_x, a_y as one (2, ny, nx) array
 updated in place, η per column, the step constants as a small float64 array
-(so a launch has eight arguments), and one float64 partial sum of G Δφ per
+(so a launch has eight arguments), and one float64 partial sum of the released energy per
 block, accumulated over the steps of a call (deterministic, no atomics) and
 summed on the host at exit.
 
@@ -48,6 +49,7 @@ import numpy as np
 from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
 from . import BackendUnavailable
 from .common import MIRROR, PHI_BAND_TOL, Boundaries, Grid, State, StepConstants
+from .stencil import beeman_u, corner_F, phi_euler, phi_rate, released_local
 
 try:  # the simulator must be chosen (NUMBA_ENABLE_CUDASIM=1) before this import
     import numba
@@ -131,6 +133,12 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
     H2, W2 = BY + 2, BX + 2  # nodes    [-1, B]:   v_n, φ_{n+1}, g(φ_{n+1})
     HS, WS = BY + 1, BX + 1  # elements [-1, B-1]: g_e ∂e/∂F
 
+    @cuda.jit(device=True, inline=True)
+    def tile_F(X, Y, r, c, inv):
+        """F at the element whose lower-left corner is (r, c) of the staged tiles X = u_x, Y = u_y."""
+        return corner_F(X[r, c], X[r, c + 1], X[r + 1, c], X[r + 1, c + 1],
+                        Y[r, c], Y[r, c + 1], Y[r + 1, c], Y[r + 1, c + 1], inv)
+
     @cuda.jit(fastmath=False)
     def pass1(s0, s1, acc, eta, cst, part, band, sub):
         """Pass 1 of one step: reads s0 (φ, u, v at n) and acc (a_{n−1}); writes s1 and acc (a_n).
@@ -154,6 +162,8 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
         inv = 0.5 / h
         h2 = h * h
         chidt = chi * dt
+        hk = 0.5 * kappa / h2
+        dt6 = dt * dt / 6.0
 
         sP0 = cuda.shared.array((H4, W4), f64)
         sUx = cuda.shared.array((H4, W4), f64)
@@ -165,7 +175,6 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
         sG1 = cuda.shared.array((H2, W2), f64)
         sS = cuda.shared.array((4, HS, WS), f64)
         sRed = cuda.shared.array(NT, f64)
-        sGr = cuda.shared.array((H2, W2), f64)
         ja = band[0]
         jb = band[1]
         sub_on = band[2] > 0
@@ -201,18 +210,7 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
         for k in range(tid, HE * WE, NT):
             r = k // WE
             c = k - r * WE
-            a = sUx[r, c]
-            b = sUx[r, c + 1]
-            cc = sUx[r + 1, c]
-            d = sUx[r + 1, c + 1]
-            Fxx = 1.0 + ((b - a) + (d - cc)) * inv
-            Fxy = ((cc - a) + (d - b)) * inv
-            a = sUy[r, c]
-            b = sUy[r, c + 1]
-            cc = sUy[r + 1, c]
-            d = sUy[r + 1, c + 1]
-            Fyx = ((b - a) + (d - cc)) * inv
-            Fyy = 1.0 + ((cc - a) + (d - b)) * inv
+            Fxx, Fxy, Fyx, Fyy = tile_F(sUx, sUy, r, c, inv)
             sE[r, c] = energy_fn(Fxx, Fxy, Fyx, Fyy, j_min)
         cuda.syncthreads()
 
@@ -232,21 +230,13 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
                     lap = 0.0
                 vx = sVx[r, c]
                 vy = sVy[r, c]
-                G = kappa * lap - dg * e_node - dw * e_c + 0.5 * df * (vx * vx + vy * vy)
-                pn = p + chidt * G
-                if pn > p:
-                    pn = p
-                if pn < 0.0:  # φ ≥ 0 (see reference.py)
-                    pn = 0.0
+                pn = phi_euler(p, chidt, phi_rate(kappa, lap, dg, e_node, dw, e_c, df, vx * vx + vy * vy))
                 if j >= ja and j < jb:
                     sP1[r, c] = f64(sub[j, i])
-                    sGr[r, c] = 0.0  # its Σ G Δφ was booked by the sub-steps
                 else:
                     sP1[r, c] = f64(store(pn))
-                    sGr[r, c] = G
             else:  # held rows/columns keep φ_n; mirrored columns are fixed up in stage 4
                 sP1[r, c] = p
-                sGr[r, c] = 0.0
         cuda.syncthreads()
 
         # 4. g(φ_{n+1}) on nodes [-1, B], mirrored columns taking their interior neighbour's φ_{n+1}
@@ -269,18 +259,7 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
         for k in range(tid, HS * WS, NT):
             r = k // WS
             c = k - r * WS
-            a = sUx[r + 1, c + 1]
-            b = sUx[r + 1, c + 2]
-            cc = sUx[r + 2, c + 1]
-            d = sUx[r + 2, c + 2]
-            Fxx = 1.0 + ((b - a) + (d - cc)) * inv
-            Fxy = ((cc - a) + (d - b)) * inv
-            a = sUy[r + 1, c + 1]
-            b = sUy[r + 1, c + 2]
-            cc = sUy[r + 2, c + 1]
-            d = sUy[r + 2, c + 2]
-            Fyx = ((b - a) + (d - cc)) * inv
-            Fyy = 1.0 + ((cc - a) + (d - b)) * inv
+            Fxx, Fxy, Fyx, Fyy = tile_F(sUx, sUy, r + 1, c + 1, inv)
             ge = 0.25 * (sG1[r, c] + sG1[r, c + 1] + sG1[r + 1, c] + sG1[r + 1, c + 1])
             Pxx, Pxy, Pyx, Pyy = stress_fn(Fxx, Fxy, Fyx, Fyy, j_min)
             sS[0, r, c] = ge * Pxx
@@ -302,8 +281,8 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
             fy = (dyx + dyy) * inv
             p0 = sP0[ty + 2, tx + 2]
             p1 = sP1[ty + 1, tx + 1]
-            g, dg, w, dw = degr_fn(p0)
-            f0, df0 = kin_fn(g, dg, g_delta)
+            g0, dg, w0, dw = degr_fn(p0)
+            f0, df0 = kin_fn(g0, dg, g_delta)
             g, dg, w, dw = degr_fn(p1)
             f1, df1 = kin_fn(g, dg, g_delta)
             rate = (f1 - f0) / dt
@@ -316,8 +295,8 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
             any_ = (fy - rate * vy) / f1 + dmy
             apx = f64(acc[0, j, i])
             apy = f64(acc[1, j, i])
-            ux1 = store(sUx[ty + 2, tx + 2] + vx * dt + (4.0 * anx - apx) * dt * dt / 6.0)
-            uy1 = store(sUy[ty + 2, tx + 2] + vy * dt + (4.0 * any_ - apy) * dt * dt / 6.0)
+            ux1 = store(beeman_u(sUx[ty + 2, tx + 2], vx, anx, apx, dt, dt6))
+            uy1 = store(beeman_u(sUy[ty + 2, tx + 2], vy, any_, apy, dt, dt6))
             # v_{n+1} = v_n + (5 ã + 8 a_n − a_{n−1}) Δt/12, ã = ∇·P_{n+1}/f1 + (a_n − ∇·P_n/f1);
             # pass 2 adds the ∇·P_{n+1} term
             vx1 = store(vx + (5.0 * (anx - fx / f1) + 8.0 * anx - apx) * dt / 12.0)
@@ -342,9 +321,28 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
                 s1[2, j, nx - 1] = uy1
                 acc[0, j, nx - 1] = anx
                 acc[1, j, nx - 1] = any_
-            d2 = sGr[ty + 1, tx + 1] * (p1 - p0)
+            # the energy the φ update released here (reference.booked_dissipation, Δ² aside): the local
+            # part, and the edges to the left and below (and to the right / above on the last interior
+            # column / row); a mirrored column's φ_{n+1} is its interior neighbour's
+            e_node = 0.25 * (sE[ty + 1, tx + 1] + sE[ty + 1, tx + 2] + sE[ty + 2, tx + 1] + sE[ty + 2, tx + 2])
+            d2 = released_local(g0, g, w0, w, f0, 1.0 / f1, f1, e_node, e_c, vx * vx + vy * vy)
+            q1 = p1 if (i == 1 and left_m) else sP1[ty + 1, tx]
+            q0 = sP0[ty + 2, tx + 1]
+            ee = (p1 - q1) * (p1 - q1) - (p0 - q0) * (p0 - q0)
+            q1 = sP1[ty, tx + 1]
+            q0 = sP0[ty + 1, tx + 2]
+            ee += (p1 - q1) * (p1 - q1) - (p0 - q0) * (p0 - q0)
+            if i == nx - 2:
+                q1 = p1 if right_m else sP1[ty + 1, tx + 2]
+                q0 = sP0[ty + 2, tx + 3]
+                ee += (q1 - p1) * (q1 - p1) - (q0 - p0) * (q0 - p0)
+            if j == ny - 2:
+                q1 = sP1[ty + 2, tx + 1]
+                q0 = sP0[ty + 3, tx + 2]
+                ee += (q1 - p1) * (q1 - p1) - (q0 - p0) * (q0 - p0)
+            d2 -= hk * ee
 
-        # 7. the block's Σ(Δφ)², tree-reduced in a fixed order, accumulated in its own slot
+        # 7. the block's share of the released energy, tree-reduced in a fixed order, accumulated in its own slot
         sRed[tid] = d2
         cuda.syncthreads()
         half = NT // 2
@@ -405,18 +403,7 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
         for k in range(tid, HS * WS, NT):
             r = k // WS
             c = k - r * WS
-            a = sUx[r, c]
-            b = sUx[r, c + 1]
-            cc = sUx[r + 1, c]
-            d = sUx[r + 1, c + 1]
-            Fxx = 1.0 + ((b - a) + (d - cc)) * inv
-            Fxy = ((cc - a) + (d - b)) * inv
-            a = sUy[r, c]
-            b = sUy[r, c + 1]
-            cc = sUy[r + 1, c]
-            d = sUy[r + 1, c + 1]
-            Fyx = ((b - a) + (d - cc)) * inv
-            Fyy = 1.0 + ((cc - a) + (d - b)) * inv
+            Fxx, Fxy, Fyx, Fyy = tile_F(sUx, sUy, r, c, inv)
             ge = 0.25 * (sG[r, c] + sG[r, c + 1] + sG[r + 1, c] + sG[r + 1, c + 1])
             Pxx, Pxy, Pyx, Pyy = stress_fn(Fxx, Fxy, Fyx, Fyy, j_min)
             sS[0, r, c] = ge * Pxx
@@ -503,24 +490,15 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
             for di in range(-1, 1):
                 m = j + dj
                 n = i + di
-                aa = f64(s0[1, m, n])
-                bb = f64(s0[1, m, n + 1])
-                cc = f64(s0[1, m + 1, n])
-                dd = f64(s0[1, m + 1, n + 1])
-                Fxx = 1.0 + ((bb - aa) + (dd - cc)) * inv
-                Fxy = ((cc - aa) + (dd - bb)) * inv
-                aa = f64(s0[2, m, n])
-                bb = f64(s0[2, m, n + 1])
-                cc = f64(s0[2, m + 1, n])
-                dd = f64(s0[2, m + 1, n + 1])
-                Fyx = ((bb - aa) + (dd - cc)) * inv
-                Fyy = 1.0 + ((cc - aa) + (dd - bb)) * inv
+                Fxx, Fxy, Fyx, Fyy = corner_F(
+                    f64(s0[1, m, n]), f64(s0[1, m, n + 1]), f64(s0[1, m + 1, n]), f64(s0[1, m + 1, n + 1]),
+                    f64(s0[2, m, n]), f64(s0[2, m, n + 1]), f64(s0[2, m + 1, n]), f64(s0[2, m + 1, n + 1]), inv)
                 e += energy_fn(Fxx, Fxy, Fyx, Fyy, j_min)
         enode[j, i] = 0.25 * e
 
     @cuda.jit(fastmath=False)
-    def substep(src, dst, s0, enode, cst, band, chidt, dnode):
-        """One forward-Euler φ sub-step on the band (u_n, v_n frozen): src → dst; dnode += G Δφ."""
+    def substep(src, dst, s0, enode, cst, band, chidt):
+        """One forward-Euler φ sub-step on the band (u_n, v_n frozen): src → dst."""
         i, j = cuda.grid(2)
         nx = s0.shape[2]
         ja = band[0]
@@ -537,15 +515,9 @@ def _build(energy_fn, stress_fn, degr_fn, kin_fn, dtype, block):
         lap = (f64(src[j, i + 1]) + f64(src[j, i - 1]) + f64(src[j + 1, i]) + f64(src[j - 1, i]) - 4.0 * p) / (h * h)
         vx = f64(s0[3, j, i])
         vy = f64(s0[4, j, i])
-        G = kappa * lap - dg * enode[j, i] - dw * e_c + 0.5 * df * (vx * vx + vy * vy)
-        pn = p + chidt * G
-        if pn > p:
-            pn = p
-        if pn < 0.0:
-            pn = 0.0
+        pn = phi_euler(p, chidt, phi_rate(kappa, lap, dg, enode[j, i], dw, e_c, df, vx * vx + vy * vy))
         ph = store(pn)
         dst[j, i] = ph
-        dnode[j, i] += G * (f64(ph) - p)
         if i == 1 and cst[7] > 0.5:
             dst[j, 0] = ph
         if i == nx - 2 and cst[8] > 0.5:
@@ -573,12 +545,12 @@ def get_kernels(params: ModelParameters, dtype, block=DEFAULT_BLOCK):
 class DeviceState:
     """A State resident on the device: two (5, ny, nx) node buffers, a (2, ny, nx) acceleration array.
 
-    ``cur`` indexes the buffer holding the current φ, u, v; ``part`` the per-block Σ(Δφ)² since upload.
+    ``cur`` indexes the buffer holding the current φ, u, v; ``part`` the per-block sums of the released energy since upload.
     """
 
     def __init__(self, bufs, acc, part, dtype, step, dissipated, sub=None):
         self.bufs, self.acc, self.part = bufs, acc, part
-        # φ sub-step work arrays: (rmin, band, enode, a, b, dnode), or dummies when phi_substeps = 1
+        # φ sub-step work arrays: (rmin, band, enode, a, b), or dummies when phi_substeps = 1
         self.sub = sub
         self.cur = 0
         self.dtype = np.dtype(dtype)
@@ -660,10 +632,9 @@ class CudaStepper:
         if self.phi_substeps > 1:
             sub = (cuda.device_array(ny, np.float64), cuda.to_device(np.zeros(3, np.int64)),
                    cuda.device_array((ny, nx), np.float64), cuda.to_device(np.ones((ny, nx), dtype)),
-                   cuda.to_device(np.ones((ny, nx), dtype)), cuda.to_device(np.zeros((ny, nx), np.float64)))
+                   cuda.to_device(np.ones((ny, nx), dtype)))
         else:
-            sub = (None, cuda.to_device(np.zeros(3, np.int64)), None, cuda.to_device(np.ones((1, 1), dtype)), None,
-                   None)
+            sub = (None, cuda.to_device(np.zeros(3, np.int64)), None, cuda.to_device(np.ones((1, 1), dtype)), None)
         return DeviceState([b0, b1], acc, part, dtype, s.step, s.dissipated, sub)
 
     def _launchers(self, ds: DeviceState):
@@ -691,7 +662,7 @@ class CudaStepper:
         k1, k2, (krow, kband, kprep, ksub) = self._launchers(ds)
         acc, eta, cst, part = ds.acc, self._d_eta, self._d_cst, ds.part
         g, b = self.griddim, self.block
-        rmin, band, enode, wa, wb, dnode = ds.sub
+        rmin, band, enode, wa, wb = ds.sub
         k = self.phi_substeps
         ny, nx = self.grid.shape
         g1 = (math.ceil(ny / 128),)
@@ -706,7 +677,7 @@ class CudaStepper:
                 kprep[gn, (16, 16)](s0, cst, band, enode, wa, wb)
                 src, dst = wa, wb
                 for _ in range(k):
-                    ksub[gn, (16, 16)](src, dst, s0, enode, cst, band, chidt, dnode)
+                    ksub[gn, (16, 16)](src, dst, s0, enode, cst, band, chidt)
                     src, dst = dst, src
                 sub = src
             if self._sim:  # the simulator's kernel objects hold one launch configuration at a time
@@ -731,8 +702,6 @@ class CudaStepper:
         c = self.const
         s.step = ds.step
         booked = float(np.sum(red))
-        if ds.sub[5] is not None:
-            booked += float(np.sum(ds.sub[5].copy_to_host()))
         s.dissipated = ds.dissipated + booked * c.spacing * c.spacing
         return s
 

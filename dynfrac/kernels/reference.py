@@ -3,7 +3,11 @@
 Written to be read against the paper, not for speed. Each function below is
 one equation of Appendix A; ``ReferenceStepper.step`` is §A.2 line by line.
 The pointwise constitutive law comes from ``dynfrac.model`` (applied to whole
-arrays by ``dynfrac.kernels.pointwise``).
+arrays by ``dynfrac.kernels.pointwise``), the scheme's point operators from
+``dynfrac.kernels.stencil`` (applied to whole arrays through ``py_func``: the
+cpu and cuda kernels inline the same functions), the array operators (F at
+element centres, corner/node means, ∇², ∇·, the discrete energies) from
+``dynfrac.kernels.operators``.
 
 Arrays are (ny, nx) node arrays or (ny−1, nx−1) element arrays (see
 ``dynfrac.kernels.common``).
@@ -13,46 +17,14 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
-from .common import FIXED, MIRROR, Boundaries, Grid, State, StepConstants, band_from_row_minima
+from .common import MIRROR, Boundaries, Grid, State, StepConstants, band_from_row_minima
+from .operators import corner_mean, discrete_energies, divergence, element_F, laplacian, node_mean
 from .pointwise import energy_on, stress_on
+from .stencil import beeman_u, phi_euler, phi_rate, released_local
 
-
-def element_F(ux: np.ndarray, uy: np.ndarray, h: float):
-    """Deformation gradient at element centres, Eq. (A.5): corner differences averaged."""
-    inv = 0.5 / h
-    dxx = (ux[:-1, 1:] - ux[:-1, :-1]) + (ux[1:, 1:] - ux[1:, :-1])
-    dxy = (ux[1:, :-1] - ux[:-1, :-1]) + (ux[1:, 1:] - ux[:-1, 1:])
-    dyx = (uy[:-1, 1:] - uy[:-1, :-1]) + (uy[1:, 1:] - uy[1:, :-1])
-    dyy = (uy[1:, :-1] - uy[:-1, :-1]) + (uy[1:, 1:] - uy[:-1, 1:])
-    return 1.0 + dxx * inv, dxy * inv, dyx * inv, 1.0 + dyy * inv
-
-
-def corner_mean(a: np.ndarray) -> np.ndarray:
-    """Mean of the four corner nodes of every element, Eq. (A.7)."""
-    return 0.25 * (a[:-1, :-1] + a[:-1, 1:] + a[1:, :-1] + a[1:, 1:])
-
-
-def node_mean(E: np.ndarray) -> np.ndarray:
-    """Mean of the four elements around every interior node, Eq. (A.8); shape (ny−2, nx−2)."""
-    return 0.25 * (E[:-1, :-1] + E[:-1, 1:] + E[1:, :-1] + E[1:, 1:])
-
-
-def laplacian(a: np.ndarray, h: float) -> np.ndarray:
-    """5-point Laplacian at interior nodes, Eq. (A.9); shape (ny−2, nx−2)."""
-    return (a[1:-1, 2:] + a[1:-1, :-2] + a[2:, 1:-1] + a[:-2, 1:-1] - 4.0 * a[1:-1, 1:-1]) / (h * h)
-
-
-def divergence(Pxx, Pxy, Pyx, Pyy, h: float):
-    """∇·P at interior nodes from the four surrounding elements, Eq. (A.10)."""
-    inv = 0.5 / h
-
-    def div(Px, Py):
-        # Px: x-derivative part  (++ − −+ + +− − −−); Py: y-derivative part
-        dx = Px[1:, 1:] - Px[1:, :-1] + Px[:-1, 1:] - Px[:-1, :-1]
-        dy = Py[1:, 1:] - Py[:-1, 1:] + Py[1:, :-1] - Py[:-1, :-1]
-        return (dx + dy) * inv
-
-    return div(Pxx, Pxy), div(Pyx, Pyy)
+__all__ = ["ReferenceStepper", "phi_band",
+           # the backend-neutral operators, re-exported (they live in dynfrac.kernels.operators)
+           "corner_mean", "discrete_energies", "divergence", "element_F", "laplacian", "node_mean"]
 
 
 def _columns(new: np.ndarray, old: np.ndarray, bcs: Boundaries) -> None:
@@ -128,19 +100,19 @@ class ReferenceStepper:
         g, dg, _, dw = self.degr(phi[1:-1, 1:-1])
         _, df = self.kin(g, dg, c.g_delta)
         kap = c.kappa if diffuse is None else np.where(diffuse, c.kappa, 0.0)[:, None]
-        return kap * laplacian(phi, h) - dg * e_node - dw * c.e_c + 0.5 * df * v2
+        return phi_rate.py_func(kap, laplacian(phi, h), dg, e_node, dw, c.e_c, df, v2)
 
     def phi_update(self, phi0, e_node, v2, dt, dtype):
         """φ_{n+1} from φ_n (node array) with e_node, |v|² (interior arrays) frozen; returns
-        (φ_{n+1} rounded to ``dtype`` as float64, dissipated energy h² Σ G Δφ over the sub-steps)."""
-        c, h, k = self.const, self.grid.spacing, self.phi_substeps
+        (φ_{n+1} rounded to ``dtype`` as float64, the energy the update dissipated, ``booked_dissipation``)."""
+        c, k = self.const, self.phi_substeps
         I = (slice(1, -1), slice(1, -1))
 
         def euler(phi, G, chidt):
             new = phi.copy()
             # … and φ ≥ 0: an explicit step can overshoot below 0 where e is large (seen in a split crack's
             # wake at g_δ ≥ 0.1), and g(φ < 0) < 0 is a negative stiffness that blows up in a few steps
-            new[I] = np.maximum(np.minimum(phi[I] + chidt * G, phi[I]), 0.0)
+            new[I] = phi_euler.py_func(phi[I], chidt, G)
             _columns(new, phi, self.boundaries)
             return new.astype(dtype).astype(np.float64)  # stored precision
 
@@ -152,21 +124,42 @@ class ReferenceStepper:
                 diffuse[band[0] - 1:band[1] - 1] = True
         G = self.phi_rate(phi0, e_node, v2, diffuse)
         phi1 = euler(phi0, G, c.chi * dt)
-        diss = float(np.sum(G * (phi1[I] - phi0[I])))
         if band is not None:
             ja, jb = band  # node rows [ja, jb) take k sub-steps; rows ja − 1 and jb are held at φ_n
             rows = slice(ja - 1, jb + 1)
             sub = phi0[rows].copy()
             e_b, v2_b = e_node[ja - 1:jb - 1], v2[ja - 1:jb - 1]
-            diss -= float(np.sum(G[ja - 1:jb - 1] * (phi1[ja:jb, 1:-1] - phi0[ja:jb, 1:-1])))
             for _ in range(k):
                 Gs = self.phi_rate(sub, e_b, v2_b)
                 new = euler(sub, Gs, c.chi * dt / k)
                 new[0], new[-1] = sub[0], sub[-1]
-                diss += float(np.sum(Gs * (new[1:-1, 1:-1] - sub[1:-1, 1:-1])))
                 sub = new
             phi1[ja:jb] = sub[1:-1]
-        return phi1, diss * h * h
+        return phi1, self.booked_dissipation(phi0, phi1, e_node, v2)
+
+    def booked_dissipation(self, phi0, phi1, e_node, v2) -> float:
+        """The energy a φ update φ0 → φ1 (node arrays) released, u and the momentum f v frozen (e_node, |v|²:
+        interior arrays), μξ² per unit thickness:
+
+            D = Δ² Σ_interior [−Δg e_node − Δw e_c + ½|v|² f0 (f1 − f0)/f1] − ½κ Σ_edges [(φ1_a − φ1_b)² − (φ0_a − φ0_b)²],
+
+        the edges being those with at least one interior node (the functional whose φ-gradient the rate G is).
+        Exact, not the first-order G Δφ: with Δt near the diffusion limit G Δφ over-books by up to ≈ 1.5×
+        (measured on the known-answer strip). Sums over sub-steps telescope, so sub-stepping needs no booking of
+        its own; where the φ ≥ 0 clamp acts it is exact as well.
+        """
+        c, h = self.const, self.grid.spacing
+        I = (slice(1, -1), slice(1, -1))
+        g0, dg0, w0, _ = self.degr(phi0[I])
+        f0, _ = self.kin(g0, dg0, c.g_delta)
+        g1, dg1, w1, _ = self.degr(phi1[I])
+        f1, _ = self.kin(g1, dg1, c.g_delta)
+        local = released_local.py_func(g0, g1, w0, w1, f0, 1.0 / f1, f1, e_node, c.e_c, v2)
+
+        # horizontal edges of interior rows, vertical edges of interior columns
+        grad = float(np.sum(np.diff(phi1[1:-1], axis=1) ** 2 - np.diff(phi0[1:-1], axis=1) ** 2)
+                     + np.sum(np.diff(phi1[:, 1:-1], axis=0) ** 2 - np.diff(phi0[:, 1:-1], axis=0) ** 2))
+        return float(np.sum(local)) * h * h - 0.5 * c.kappa * grad
 
     def step(self, s: State, nsteps: int = 1) -> State:
         for _ in range(nsteps):
@@ -203,8 +196,9 @@ class ReferenceStepper:
         anx = (Fx - rate * vx[I]) / f1 + damp_x
         any_ = (Fy - rate * vy[I]) / f1 + damp_y
         ux1, uy1 = ux.copy(), uy.copy()
-        ux1[I] = ux[I] + vx[I] * dt + (4.0 * anx - apx[I]) * dt * dt / 6.0
-        uy1[I] = uy[I] + vy[I] * dt + (4.0 * any_ - apy[I]) * dt * dt / 6.0
+        dt6 = dt * dt / 6.0
+        ux1[I] = beeman_u.py_func(ux[I], vx[I], anx, apx[I], dt, dt6)
+        uy1[I] = beeman_u.py_func(uy[I], vy[I], any_, apy[I], dt, dt6)
         _columns(ux1, ux, self.boundaries)
         _columns(uy1, uy, self.boundaries)
         ux1, uy1 = ux1.astype(dtype).astype(np.float64), uy1.astype(dtype).astype(np.float64)
@@ -224,25 +218,3 @@ class ReferenceStepper:
         for name, arr in (("phi", phi1), ("ux", ux1), ("uy", uy1), ("vx", vx1), ("vy", vy1), ("ax", ax1), ("ay", ay1)):
             getattr(s, name)[...] = arr
         s.step += 1
-
-
-def discrete_energies(s: State, params: ModelParameters, grid: Grid) -> dict[str, float]:
-    """The discrete energies whose gradient the scheme is (per unit thickness, μξ²).
-
-    T = Σ_nodes ½ f(φ)|v|² Δ²; U_strain = Σ_elements g_e e(F_e) Δ²;
-    U_grad = Σ_edges ½ κ (φ_a − φ_b)²; U_w = Σ_nodes w(φ) e_c Δ².
-    """
-    h = grid.spacing
-    energy = ENERGIES[params.energy]
-    degr = DEGRADATIONS[params.degradation].fn.py_func
-    kin = KINETICS[params.kinetic].fn.py_func
-    phi = s.phi.astype(np.float64)
-    g, dg, w, _ = degr(phi)
-    f, _ = kin(g, dg, params.g_delta)
-    F = element_F(s.ux.astype(np.float64), s.uy.astype(np.float64), h)
-    E = energy_on(energy, F, params.j_min)
-    T = 0.5 * float(np.sum(f * (s.vx.astype(np.float64) ** 2 + s.vy.astype(np.float64) ** 2))) * h * h
-    U_strain = float(np.sum(corner_mean(g) * E)) * h * h
-    U_grad = 0.5 * params.kappa * float(np.sum(np.diff(phi, axis=0) ** 2) + np.sum(np.diff(phi, axis=1) ** 2))
-    U_w = float(np.sum(w)) * params.ec * h * h
-    return {"T": T, "U_strain": U_strain, "U_grad": U_grad, "U_w": U_w, "U": U_strain + U_grad + U_w}

@@ -9,7 +9,7 @@ stability limits of the scheme for a grid spacing Δ.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import InitVar, dataclass, field
 from functools import lru_cache
 
 import numpy as np
@@ -81,6 +81,12 @@ class ModelParameters:
     """Validated model parameters (dimensionless).
 
     Give exactly one of ``e_c`` (e_c/μ) and ``gamma0`` (Γ0/μξ); the other is derived.
+
+    With kinetic 'g_delta', g_δ below ``G_DELTA_MIN`` is refused here, on construction (a ParameterError
+    naming ``model.g_delta``), whatever Δt or backend follows. ``allow_unstable_g_delta=True`` lifts that one
+    check, for studies of the instability itself (validation/vanishing_mass.py, the light-mass limit's
+    tests); a configuration never sets it. It is not a parameter of the model (not compared, not in
+    ``as_dict``) and ``dataclasses.replace`` does not carry it over.
     """
 
     energy: str = "neo-hookean"
@@ -92,8 +98,9 @@ class ModelParameters:
     g_delta: float = 1e-2
     j_min: float = 0.2
     _ec: float = field(init=False, repr=False, default=0.0)
+    allow_unstable_g_delta: InitVar[bool] = False
 
-    def __post_init__(self):
+    def __post_init__(self, allow_unstable_g_delta: bool = False):
         _require(self.energy in ENERGIES, "model.energy", f"must be one of {sorted(ENERGIES)}, got {self.energy!r}")
         _require(
             self.degradation in DEGRADATIONS,
@@ -122,6 +129,12 @@ class ModelParameters:
             "model.g_delta",
             f"must be in [0, 1000], got {self.g_delta}",
         )
+        if self.kinetic == "g_delta" and self.g_delta < G_DELTA_MIN and not allow_unstable_g_delta:
+            raise ParameterError(
+                "model.g_delta",
+                f"{self.g_delta:g} is unstable at any time step: must be ≥ {G_DELTA_MIN:g} with kinetic 'g_delta' "
+                "(nearly massless broken nodes diverge; see validation/vanishing_mass.md)",
+            )
         _require(_finite(self.j_min) and 0.0 < self.j_min < 1.0, "model.j_min", f"must be in (0, 1), got {self.j_min}")
 
     # --- derived quantities -------------------------------------------------
@@ -207,13 +220,7 @@ class ModelParameters:
                 f"elastic {lim.elastic:.3g}, diffusion {lim.diffusion_substepped:.3g}, light-mass {lim.light_mass:.3g})"
                 + hint,
             )
-        if self.kinetic == "g_delta" and self.g_delta < G_DELTA_MIN:
-            raise ParameterError(
-                "model.g_delta",
-                f"{self.g_delta:g} is unstable at any time step: must be ≥ {G_DELTA_MIN:g} with kinetic 'g_delta' "
-                "(nearly massless broken nodes diverge; see validation/vanishing_mass.md)",
-            )
-        return lim
+        return lim  # g_δ ≥ G_DELTA_MIN (kinetic 'g_delta') was checked when the parameters were made
 
     def as_dict(self) -> dict:
         return {

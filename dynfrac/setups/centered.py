@@ -66,7 +66,7 @@ from ..diagnostics.jintegral import gamma_from_dissipation, j_integral
 from ..diagnostics.tip import locate_tip
 from ..kernels.common import Boundaries, Grid, State
 from ..kernels.pointwise import energy_on
-from ..kernels.reference import corner_mean, element_F
+from ..kernels.operators import corner_mean, element_F
 from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters, delta_y_from_load, uniaxial_energy_density
 from .relax import RelaxationReport, relax
 from .strip import DampingBands, crack_profile, nodes_for

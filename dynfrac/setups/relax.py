@@ -56,7 +56,7 @@ import scipy.sparse.linalg as spla
 
 from ..kernels.common import MIRROR, Boundaries, Grid
 from ..kernels.pointwise import pointwise_module, stress_on
-from ..kernels.reference import corner_mean, divergence, element_F
+from ..kernels.operators import corner_mean, divergence, element_F
 from ..model import DEGRADATIONS, ENERGIES, ModelParameters
 
 #: "auto" uses SuperLU up to this many unknowns (2 per interior node), the AMG-preconditioned Krylov solver

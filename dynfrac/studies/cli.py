@@ -46,7 +46,9 @@ def run_sweep_command(args) -> int:
     """Run ``dynfrac sweep`` for the parsed ``args`` (sweep_file, out, workers, dask, backend, preset,
     list_presets)."""
     from .presets import load_preset
-    from .sweep import SweepError, load_sweep, open_results, run_sweep
+    from .results import open_results
+    from .spec import SweepError, load_sweep
+    from .sweep import run_sweep
 
     name = getattr(args, "sweep_file", None)
     out_arg = getattr(args, "out", None)
@@ -96,7 +98,7 @@ def run_sweep_command(args) -> int:
         return EXIT_OUTPUT
     if spec.plot:
         try:
-            from .presets import plot_study
+            from .figures import plot_study
 
             png = plot_study(open_results(out), out / "figure.png", spec.plot)
             _say(f"dynfrac: sweep figure {png}")

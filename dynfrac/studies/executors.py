@@ -32,6 +32,8 @@ import traceback
 from collections.abc import Callable
 from pathlib import Path
 
+from .spec import SweepError
+
 __all__ = ["run_point", "analysis_available", "make_executor", "LocalExecutor", "DaskExecutor", "SerialExecutor",
            "host_cores"]
 
@@ -432,8 +434,6 @@ class DaskExecutor:
         self.log = log or (lambda m: print(m, file=sys.stderr, flush=True))
 
     def _connect(self):
-        from .sweep import SweepError
-
         try:
             from distributed import Client, LocalCluster
         except ImportError as e:

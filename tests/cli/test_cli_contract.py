@@ -209,7 +209,7 @@ def _ticks(monkeypatch, overrides, rows):
     try:
         for dwall, step, d in rows:
             clock.now += dwall
-            row = {"step": step, "t": step * sim.dt, "d_over_H": d, "v": 0.5, "y_tip": 0.0}
+            row = {"step": step, "t": sim.clock.at(step), "d_over_H": d, "v": 0.5, "y_tip": 0.0}
             sim._update_progress(bar, row, 100, dwall)
             descs.append((bar.desc, bar.n))
     finally:
@@ -282,6 +282,20 @@ def test_every_argument_of_every_command_has_help():
             missing.append(name)
         missing += [f"{name} {a.dest}" for a in sp._actions if not isinstance(a, argparse._HelpAction) and not a.help]
     assert not missing, missing
+
+
+def test_backend_choices_are_the_registry():
+    """The backend names are spelled once, in dynfrac.kernels.REGISTRY; --backend of run and sweep offer them."""
+    import argparse
+
+    from dynfrac.cli import _parser
+    from dynfrac.kernels import BACKENDS, REGISTRY
+
+    assert BACKENDS == tuple(REGISTRY) and set(BACKENDS) == {"cpu", "reference", "cuda"}
+    (sub,) = [a for a in _parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    for command in ("run", "sweep"):
+        (opt,) = [a for a in sub.choices[command]._actions if a.dest == "backend"]
+        assert tuple(opt.choices) == BACKENDS
 
 
 def test_sweep_list_presets():

@@ -4,7 +4,7 @@ import pytest
 
 from dynfrac.diagnostics import lefm
 from dynfrac.kernels.pointwise import stress_on
-from dynfrac.kernels.reference import divergence, element_F
+from dynfrac.kernels.operators import divergence, element_F
 from dynfrac.model import ENERGIES
 
 H = 0.1

@@ -6,7 +6,7 @@ $DYNFRAC_FAULT_SEED overrides the seed), each followed by ``dynfrac run --resume
 - during start-up (import, relaxation, first outputs), at a random time;
 - at random moments of the stepping loop (after a random number of rows plus a random delay),
   which land anywhere, writes included;
-- inside the write windows, via the DYNFRAC_FAULT hook (dynfrac/simulation.py): a checkpoint
+- inside the write windows, via the DYNFRAC_FAULT hook (dynfrac/testing/faults.py): a checkpoint
   complete under its temporary name but not renamed; the row of a tick written but its checkpoint
   not; a field snapshot written but not committed; half a time-series row; summary.json not renamed.
 

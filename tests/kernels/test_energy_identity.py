@@ -1,7 +1,7 @@
 """Energy balance of the time-stepping: d(T + U)/dt = −2D, and irreversibility.
 
 All-fixed boundaries (Boundaries('fixed', 'fixed')), no damping; energies from
-``reference.discrete_energies``, the functional whose gradient the scheme is.
+``kernels.operators.discrete_energies``, the functional whose gradient the scheme is.
 
 (a) φ held fixed: T + U is conserved up to the Beeman integration error. Measured (25 × 21
     grid, t ∈ [0, 1], drift = max over t of |E(t) − E(0)| sampled every 0.04):
@@ -21,7 +21,7 @@ import pytest
 
 from dynfrac.kernels import Boundaries, Grid, State, make_stepper
 from dynfrac.kernels.pointwise import energy_on, stress_on
-from dynfrac.kernels.reference import (
+from dynfrac.kernels.operators import (
     corner_mean,
     discrete_energies,
     divergence,
@@ -155,7 +155,7 @@ def test_energy_with_dissipation_conserved_to_first_order(energy, degradation):
 @pytest.mark.parametrize("energy,degradation", [("neo-hookean", "kkl"), ("linear", "modified")])
 def test_energy_with_phi_substeps_conserved_to_first_order(energy, degradation):
     """4 φ sub-steps per step at Δt = 3.2e-3 … 8e-4 (the first beyond the single-step diffusion limit
-    βΔ²/4 = 2.8e-3): T + U + dissipated (booked as h² Σ G Δφ over the sub-steps) still drifts at first
+    βΔ²/4 = 2.8e-3): T + U + dissipated (booked exactly, once per step) still drifts at first
     order (measured ratios 2.11, 2.00 and 2.03, 2.01), and by the same amount as one step of Δt/4 would
     (ratio to the single-step drift at equal Δt/k: 1.0–1.6)."""
     params = ModelParameters(energy=energy, degradation=degradation)
@@ -168,6 +168,22 @@ def test_energy_with_phi_substeps_conserved_to_first_order(energy, degradation):
     final = res[-1][1]
     assert final.dissipated > 0.01 * _energy(s0, params)
     assert abs(_energy(final, params) - _energy(s0, params)) > 20 * drifts[-1]
+
+
+@pytest.mark.parametrize("energy,degradation", [("neo-hookean", "kkl"), ("linear", "modified")])
+def test_dissipation_booked_exactly_at_large_substeps(energy, degradation):
+    """3 φ sub-steps at 0.8× the diffusion limit each (Δt = 6.7e-3, as ``time.dt = "auto"`` takes them): the
+    books T + U + dissipated close to 0.1 % of the dissipated energy over t = 0.2 (measured 0.10 % and 0.07 %),
+    as they do at Δt = 8e-4 with one step (0.01 %). The first-order booking h² Σ G Δφ per sub-step, which this
+    replaced, left 0.81 % and 5.2 % (the second-order term ½Δφ·∂²U/∂φ²·Δφ is not small at such sub-steps)."""
+    params = ModelParameters(energy=energy, degradation=degradation)
+    s0 = _damaged_strained_block(params)
+    s = s0.copy()
+    make_stepper("cpu", params, GRID, 6.7e-3, FIXED, check_stability=False, phi_substeps=3).step(s, 30)
+    assert s.is_finite()
+    released = _energy(s0, params) - _energy(s, params)
+    assert s.dissipated > 0.01 * _energy(s0, params)
+    assert abs(released - s.dissipated) < 3e-3 * s.dissipated, (released, s.dissipated)
 
 
 # -- (c) irreversibility -----------------------------------------------------------------------

@@ -19,7 +19,7 @@ import pytest
 
 from dynfrac.kernels import Boundaries, Grid, State, make_stepper
 from dynfrac.kernels.pointwise import energy_on, stress_on
-from dynfrac.kernels.reference import corner_mean, discrete_energies, divergence, element_F, laplacian, node_mean
+from dynfrac.kernels.operators import corner_mean, discrete_energies, divergence, element_F, laplacian, node_mean
 from dynfrac.model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
 
 GRID = Grid(11, 9, 0.2)  # nx ≠ ny so that a transposed index cannot pass
@@ -149,7 +149,8 @@ def test_stepper_rates_are_gradients_of_the_lagrangian(backend, energy):
 
     φ: where G = ∂(T_h − U_h)/∂φ/Δ² < 0, φ_{n+1} = φ_n + χ Δt G; where G > 0, φ_{n+1} = φ_n.
     u: f(φ_{n+1}) a_n + (f(φ_{n+1}) − f(φ_n))/Δt v_n = −∂U_strain(u_n, φ_{n+1})/∂u / Δ².
-    The dissipation accumulator grows by Σ (Δφ)² Δ²/(χ Δt).
+    The dissipation accumulator grows by the exact decrease of T_h + U_h from φ_n to φ_{n+1} (u_n and the
+    momentum f v_n frozen).
     """
     params = ModelParameters(energy=energy, degradation="kkl", kinetic="g_delta", g_delta=1e-2)
     dt = 4e-4
@@ -192,7 +193,16 @@ def test_stepper_rates_are_gradients_of_the_lagrangian(backend, energy):
     for lhs, rhs, where in pairs:
         _assert_close(lhs, rhs, force_scale, 1e-6, f"f a_n + ḟ v at {where}")
 
-    d = s.phi[1:-1, 1:-1] - s0.phi[1:-1, 1:-1]
-    expected = float(np.sum(d * d)) * h * h / (params.chi * dt)
+    # dissipation: the decrease of T_h + U_h from φ_n to φ_{n+1} at frozen u_n and frozen momentum f v_n
+    # (discrete_energies, evaluated independently of the kernels; fixed boundaries, so every edge whose
+    # energy changes touches an interior node) — exactly, not to first order
+    after = mid.copy()
+    after.vx[...] = s0.vx * f0 / f1
+    after.vy[...] = s0.vy * f0 / f1
+    e0, e1 = discrete_energies(s0, params, GRID), discrete_energies(after, params, GRID)
+    expected = (e0["T"] + e0["U"]) - (e1["T"] + e1["U"])
     assert expected > 0.0
-    assert s.dissipated == pytest.approx(expected, rel=1e-12)
+    assert s.dissipated == pytest.approx(expected, rel=1e-10)
+    # … which the first-order G Δφ = Σ (Δφ)²Δ²/(χΔt) misses by more than round-off even at this small Δt
+    d = s.phi[1:-1, 1:-1] - s0.phi[1:-1, 1:-1]
+    assert abs(float(np.sum(d * d)) * h * h / (params.chi * dt) / expected - 1.0) > 1e-3

@@ -27,6 +27,8 @@ INVALID = [
     (dict(e_c=0.1, gamma0=0.28), "model.e_c", "not both"),
     (dict(gamma0=0.0), "model.gamma0", "(0, 40]"),
     (dict(g_delta=-1e-3), "model.g_delta", "[0, 1000]"),
+    (dict(g_delta=1e-4), "model.g_delta", "≥ 0.001"),  # G_DELTA_MIN, on construction (kinetic 'g_delta')
+    (dict(g_delta=0.0), "model.g_delta", "≥ 0.001"),
     (dict(beta=0.0), "model.beta", "(0, 1000]"),
     (dict(beta=-0.28), "model.beta", "(0, 1000]"),
     (dict(j_min=0.0), "model.j_min", "(0, 1)"),
@@ -121,7 +123,7 @@ def test_light_mass_limit_binds_for_small_g_delta(factor, stable):
     the true limit of the scheme — a broken node kicked in an intact lattice stays bounded at 0.95 × it and
     blows up at 1.05 × it (not a retyped formula: the run decides). An unstable dt is refused naming it.
     β = 1000 keeps the diffusion limit away."""
-    p = ModelParameters(g_delta=1e-6, beta=1000.0)
+    p = ModelParameters(g_delta=1e-6, beta=1000.0, allow_unstable_g_delta=True)  # below G_DELTA_MIN on purpose
     lim = p.stability_limits(0.2)
     assert lim.binding() == "light_mass" and lim.light_mass < 0.01 * lim.elastic
     big = _kick_broken_node(p, factor * lim.light_mass)
@@ -290,3 +292,21 @@ def test_elastic_limit_is_sharp_on_the_lattice(factor, stable):
         assert big < 1e-2, big
     else:
         assert big > 1.0, big
+
+
+def test_g_delta_min_is_enforced_on_construction_only_for_kinetic_g_delta():
+    """G_DELTA_MIN is a property of the parameters, not of a stepper: refused when they are made (one line
+    naming the field and the bound), for kinetic 'g_delta' only; the studies of the instability opt out."""
+    from dynfrac.model.parameters import G_DELTA_MIN
+
+    with pytest.raises(ParameterError) as info:
+        ModelParameters(g_delta=1e-9)
+    assert info.value.field == "model.g_delta" and "\n" not in str(info.value)
+    assert str(info.value) == ("model.g_delta: 1e-09 is unstable at any time step: must be ≥ 0.001 with kinetic "
+                               "'g_delta' (nearly massless broken nodes diverge; see validation/vanishing_mass.md)")
+    assert ModelParameters(g_delta=G_DELTA_MIN).g_delta == G_DELTA_MIN
+    for kinetic in ("g", "one"):
+        assert ModelParameters(kinetic=kinetic, g_delta=1e-9).g_delta == 1e-9
+    p = ModelParameters(g_delta=1e-9, allow_unstable_g_delta=True)
+    assert p == ModelParameters(g_delta=1e-9, kinetic="g_delta", allow_unstable_g_delta=True)
+    assert "allow_unstable" not in repr(p) and "allow_unstable_g_delta" not in p.as_dict()

@@ -12,7 +12,7 @@ import pytest
 
 from dynfrac import Simulation, load_config
 from dynfrac.io import list_checkpoints, open_fields, read_checkpoint, read_timeseries
-from dynfrac.simulation import VELOCITY_WINDOW
+from dynfrac.diagnostics.tip import VELOCITY_WINDOW
 
 TINY = Path(__file__).parent / "tiny.toml"
 

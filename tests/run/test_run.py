@@ -123,6 +123,7 @@ def test_resume_refuses_a_changed_configuration(reference_run, tmp_path):
     ("[model\nbeta = 1\n", None, "toml"),
     (None, "time.dt=0.5", "time.dt"),
     (None, "model.energy=rubber", "model.energy"),
+    (None, "model.g_delta=1e-9", "model.g_delta"),  # below G_DELTA_MIN: refused when the parameters are made
 ])
 def test_bad_configuration_exits_2_with_one_line_and_no_run_directory(tmp_path, content, override, key):
     args = ["run"]
@@ -148,3 +149,32 @@ def test_unreadable_file_and_missing_backend(tmp_path):
     r = dynfrac("run", TINY, "--backend", "cuda", "--out", tmp_path / "y", env=env)
     assert r.returncode == 2 and "cuda" in r.stderr.lower() and "Traceback" not in r.stderr
     assert not (tmp_path / "y").exists()
+
+
+def test_g_delta_below_the_minimum_names_the_field_and_the_bound(tmp_path):
+    r = dynfrac("run", TINY, "--set", "model.g_delta=1e-9", "--out", tmp_path / "never", timeout=120)
+    assert r.returncode == 2 and not (tmp_path / "never").exists()
+    assert r.stderr.strip() == ("dynfrac: error: model.g_delta: 1e-09 is unstable at any time step: must be ≥ 0.001 "
+                                "with kinetic 'g_delta' (nearly massless broken nodes diverge; see "
+                                "validation/vanishing_mass.md)")
+
+
+def test_the_backend_comes_from_the_configuration_only(tmp_path):
+    """One door: ``run.backend`` (``--backend B`` is ``--set run.backend=B``), so config.toml says what ran;
+    Simulation has no backend argument of its own. The run's clock is t = step · Δt."""
+    from dynfrac.io import load_config
+    from dynfrac.simulation import Simulation
+
+    cfg = load_config(TINY, ["run.backend=reference", "run.max_steps=200"])
+    with pytest.raises(TypeError):
+        Simulation(cfg, None, backend="cpu", log=lambda m: None)
+    sim = Simulation(cfg, None, log=lambda m: None)
+    assert sim.backend == cfg.run.backend == "reference"
+    assert sim.clock.dt == sim.dt == cfg.time.dt and sim.clock.at(150) == 150 * cfg.time.dt
+    summary = sim.run()
+    assert summary["backend"] == "reference" and summary["t"] == sim.clock.now(sim.state) == 200 * cfg.time.dt
+    out = tmp_path / "run"
+    r = dynfrac("run", TINY, "--backend", "reference", "--set", "run.max_steps=100", "--out", out)
+    assert r.returncode == 0, r.stderr
+    assert load_config(out / "config.toml").run.backend == "reference"
+    assert json.loads((out / "summary.json").read_text())["backend"] == "reference"

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from dynfrac import Simulation
-from dynfrac.io.config import config_from_dict
+from dynfrac.config import config_from_dict
 from tests.diagnostics.test_diag_branches import y_field
 
 HEIGHT, WIDTH = 20.0, 40.0

@@ -8,7 +8,7 @@ from dynfrac.diagnostics.jintegral import gamma_from_dissipation, j_integral, st
 from dynfrac.diagnostics.tip import locate_tip
 from dynfrac.io import config_from_dict, list_checkpoints, read_checkpoint, read_timeseries
 from dynfrac.kernels.pointwise import stress_on
-from dynfrac.kernels.reference import corner_mean, divergence, element_F
+from dynfrac.kernels.operators import corner_mean, divergence, element_F
 from dynfrac.model import DEGRADATIONS, ENERGIES, ModelParameters
 from dynfrac.setups import build_setup
 from dynfrac.setups.centered import CenteredSetup, box_energy

@@ -12,7 +12,7 @@ import pytest
 
 from dynfrac.kernels.common import Boundaries, Grid
 from dynfrac.kernels.pointwise import stress_on
-from dynfrac.kernels.reference import corner_mean, divergence, element_F
+from dynfrac.kernels.operators import corner_mean, divergence, element_F
 from dynfrac.model import DEGRADATIONS, ENERGIES, ModelParameters
 from dynfrac.setups import relax as relax_mod
 from dynfrac.setups.relax import ForceBalance, relax

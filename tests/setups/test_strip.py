@@ -4,7 +4,7 @@ import pytest
 
 from dynfrac.diagnostics.tip import locate_tip
 from dynfrac.kernels import make_stepper
-from dynfrac.kernels.reference import divergence, element_F, corner_mean
+from dynfrac.kernels.operators import divergence, element_F, corner_mean
 from dynfrac.kernels.pointwise import stress_on
 from dynfrac.model import DEGRADATIONS, ENERGIES, ModelParameters
 from dynfrac.setups.strip import StripSetup

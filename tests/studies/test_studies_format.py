@@ -4,7 +4,7 @@ import math
 import pytest
 
 from dynfrac.studies import SweepError, load_sweep, sweep_from_dict
-from dynfrac.studies.sweep import RESULT_COLUMNS, _csv_text, results_dataset
+from dynfrac.studies.results import RESULT_COLUMNS, _csv_text, results_dataset
 
 
 def spec_of(axes: dict, **kw):

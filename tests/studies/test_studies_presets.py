@@ -8,8 +8,10 @@ import pytest
 from studykit import dynfrac_cli, write_sweep
 from dynfrac.io import ConfigError
 from dynfrac.studies import sweep_from_dict
-from dynfrac.studies.presets import STUDIES, list_presets, load_preset, plot_study
-from dynfrac.studies.sweep import RESULT_COLUMNS, point_config, results_dataset
+from dynfrac.studies.figures import STUDIES, plot_study
+from dynfrac.studies.presets import list_presets, load_preset
+from dynfrac.studies.results import RESULT_COLUMNS, results_dataset
+from dynfrac.studies.spec import point_config
 
 STUDY_NAMES = ["phase-diagram", "phase-diagram-modified", "vc-gdelta", "lambda-ell", "amplitude-load", "gamma-v"]
 

@@ -330,33 +330,77 @@ def figure_amplitude_load(results: list[dict], path: Path, title: str) -> None:
     plt.close(fig)
 
 
+SERIES = HERE / "series"  # each measured run's series (compressed): figures can be redrawn without the run
+
+
+def save_series(r: dict) -> None:
+    SERIES.mkdir(exist_ok=True)
+    np.savez_compressed(SERIES / f"{r['run']}.npz", **{k: np.asarray(v, np.float32) for k, v in r["_series"].items()})
+
+
+def load_series(r: dict) -> dict | None:
+    p = SERIES / f"{r['run']}.npz"
+    if not p.exists():
+        return None
+    with np.load(p) as z:
+        return {k: z[k].astype(float) for k in z.files}
+
+
 def main(argv) -> int:
-    runs = [Path(a) for a in argv]
+    """``analyze.py [--merge] RUN …``: measure the runs; with ``--merge`` the recorded results.json entries of
+    runs not given (their directories are gone: a new machine) are kept, those given are replaced, and the
+    figures are drawn from every run whose series is recorded under series/; ``--tag=NAME`` appends _NAME to
+    the figure files (so a partial redraw does not replace figures that hold runs without recorded series)."""
+    merge = "--merge" in argv
+    tag = next((a.split("=", 1)[1] for a in argv if a.startswith("--tag=")), "")
+    runs = [Path(a) for a in argv if not a.startswith("--")]
     results = [measure(r) for r in runs if (r / "summary.json").exists()]
+    for r in results:
+        save_series(r)
+    if merge and (HERE / "results.json").exists():
+        new = {r["run"] for r in results}
+        for old in json.loads((HERE / "results.json").read_text()):
+            if old["run"] not in new:
+                ser = load_series(old)
+                if ser is not None:
+                    old["_series"] = ser
+                    results.append(old)
+                else:
+                    old["_series"] = None
+                    results.append(old)
+    drawable = [r for r in results if r.get("_series") is not None]
+    recorded_only = [r for r in results if r.get("_series") is None]
+    results = drawable
     h200 = [r for r in results if r["height"] == 200 and r["energy"] == "linear"]
     ell0_scan = sorted([r for r in results if r["energy"] == "linear" and not r.get("kick") and r["noise"] <= 1e-6
                         and r["w_over_gamma0"] == 1.16],
                        key=lambda r: (r["g_delta"], r["height"]))
-    kkl = sorted([r for r in results if r["energy"] != "linear"], key=lambda r: r["height"])
+    kkl = sorted([r for r in results if r["energy"] != "linear" and r["w_over_gamma0"] == 2.5],
+                 key=lambda r: r["height"])
+    kkl100 = sorted([r for r in results if r["energy"] != "linear" and r["height"] == 100],
+                    key=lambda r: r["w_over_gamma0"])
     if h200:
-        figure_overview(h200, HERE / "h200_ell0.png", "ℓ = 0 (linear), modified degradation, W = H = 200ξ, β = 0.28",
+        figure_overview(h200, HERE / f"h200_ell0{'_' + tag if tag else ''}.png", "ℓ = 0 (linear), modified degradation, W = H = 200ξ, β = 0.28",
                         ("w_over_gamma0", "g_delta", "noise"))
     if ell0_scan:
-        figure_overview(ell0_scan, HERE / "size_scan_ell0.png", "ℓ = 0, modified, W/Γ0 = 1.16, W = H: the size scan",
+        figure_overview(ell0_scan, HERE / f"size_scan_ell0{'_' + tag if tag else ''}.png", "ℓ = 0, modified, W/Γ0 = 1.16, W = H: the size scan",
                         ("height", "g_delta"))
     if kkl:
-        figure_overview(kkl, HERE / "size_scan_kkl.png", "KKL neo-Hookean, W/Γ0 = 2.5, W = 2H: the size scan",
+        figure_overview(kkl, HERE / f"size_scan_kkl{'_' + tag if tag else ''}.png", "KKL neo-Hookean, W/Γ0 = 2.5, W = 2H: the size scan",
                         ("height", "g_delta"))
+    if len(kkl100) > 1:
+        figure_overview(kkl100, HERE / f"kkl_H100_loads{'_' + tag if tag else ''}.png",
+                        "KKL neo-Hookean, H = 100ξ, W = 200ξ: the load", ("w_over_gamma0",))
     iso = sorted([r for r in results if r["energy"] == "linear" and r["height"] == 60], key=lambda r: r["run"])
     if len(iso) > 1:
-        figure_overview(iso, HERE / "isolation_H60.png", "ℓ = 0, modified, W = H = 60ξ: one suspect changed per run",
+        figure_overview(iso, HERE / f"isolation_H60{'_' + tag if tag else ''}.png", "ℓ = 0, modified, W = H = 60ξ: one suspect changed per run",
                         differing(iso) or ("w_over_gamma0",))
     kkl60 = [r for r in results if r["energy"] != "linear" and r["height"] == 60]
     if len(kkl60) > 1:
-        figure_amplitude_load(kkl60, HERE / "kkl_H60_amplitude_load.png",
+        figure_amplitude_load(kkl60, HERE / f"kkl_H60_amplitude_load{'_' + tag if tag else ''}.png",
                               "KKL neo-Hookean, H = 60ξ, W = 120ξ: amplitude against load")
-    figure_kicks(results, HERE / "kick_response.png")
-    clean = [{k: v for k, v in r.items() if k != "_series"} for r in results]
+    figure_kicks(results, HERE / f"kick_response{'_' + tag if tag else ''}.png")
+    clean = [{k: v for k, v in r.items() if k != "_series"} for r in results + recorded_only]
     (HERE / "results.json").write_text(json.dumps(clean, indent=1))
     for r in clean:
         print(f"{r['run']:34s} H={r['height']:5.0f} W/G0={r['w_over_gamma0']} gd={r['g_delta']:g} {r['state']:12s} "

@@ -3,7 +3,7 @@
     python validation/reproductions/replot.py [NAME ...]      # default: every <name>.csv here
 
 The sweep directories themselves are not kept between machines; the CSV holds every point's measurements,
-so the figure (dynfrac.studies.presets.plot_study) is rebuilt from it: <name>.png.
+so the figure (dynfrac.studies.figures.plot_study) is rebuilt from it: <name>.png.
 """
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from dynfrac.studies.presets import plot_study
+from dynfrac.studies.figures import plot_study
 
 HERE = Path(__file__).resolve().parent
 

@@ -14,9 +14,9 @@ import argparse
 from dask_jobqueue import SLURMCluster
 from distributed import Client
 
-from dynfrac.studies import run_sweep
-from dynfrac.studies.presets import load_preset, plot_study
-from dynfrac.studies.sweep import load_sweep, open_results
+from dynfrac.studies import load_sweep, open_results, run_sweep
+from dynfrac.studies.figures import plot_study
+from dynfrac.studies.presets import load_preset
 
 
 def main():
