@@ -98,7 +98,7 @@ from .diagnostics.jintegral import gamma_from_dissipation
 from .diagnostics.oscillation import analyze_path, onset_velocity
 from .diagnostics.state import classify
 from .io.atomic import json_safe  # noqa: F401  (re-exported: validation scripts use dynfrac.analysis.json_safe)
-from .diagnostics.tip import (SAVGOL_WINDOW, TRANSIENT_TIME, VELOCITY_WINDOW, crack_anchor, locate_tip, savgol_speed,
+from .diagnostics.tip import (SAVGOL_WINDOW, TRANSIENT_TIME, VELOCITY_WINDOW, locate_tip, savgol_speed,
                               speed_report)
 from .io import CheckpointError, RunDirectory, atomic_write_json, list_checkpoints, read_checkpoint, read_timeseries
 from .kernels.common import Clock
@@ -203,9 +203,8 @@ def snapshot_measurements(arrays: dict, x0: float, setup, params, v: float) -> d
     H = setup.height
     phi, ux, uy = arrays["phi"], arrays["ux"], arrays["uy"]
     ny, nx = phi.shape
-    tip = locate_tip(phi, h, x0, y0, anchor=crack_anchor(setup))  # the crack's own front, not any damage
+    tip = locate_tip(phi, h, x0, y0, anchor=setup.crack_anchor)  # the crack's own front, not any damage
     out: dict = {"tip": {"x": tip.x, "y": tip.y, "found": bool(tip.found)}}
-    centered = getattr(setup, "name", "") == "centered"
     try:
         si = snapshot_split(phi, setup, x0)
         out["split_obj"] = si
@@ -230,7 +229,7 @@ def snapshot_measurements(arrays: dict, x0: float, setup, params, v: float) -> d
         keep = d <= min(0.5 * H, x_right - tip.x)
         d, e = d[keep], e[keep]
         ahead = d >= 0.5
-        strain = float(getattr(setup, "strain", float("nan")))
+        strain = float(setup.strain)
         eps = {"x_minus_tip": d, "eps_yy": e, "far_field_strain": strain, "y": 0.0}
         if ahead.any():
             k = int(np.argmin(np.where(ahead, e, np.inf)))
@@ -245,9 +244,7 @@ def snapshot_measurements(arrays: dict, x0: float, setup, params, v: float) -> d
     out["Gamma_diss_snapshot"] = float("nan")
     if np.isfinite(v) and v > 0 and tip.found:
         x_lo = tip.x - DISS_WINDOW * H
-        seed_end = (setup.seed_end if centered else
-                    getattr(setup, "crack_length", -np.inf) + 2.0 * getattr(setup, "crack_width", 0.0))
-        if x_lo >= seed_end:
+        if x_lo >= setup.seed_end:
             region = (x_lo, tip.x + DISS_WINDOW * H, -np.inf, np.inf)
             out["Gamma_diss_snapshot"] = gamma_from_dissipation(phi, params, h, v, region=region, x0=x0, y0=y0)
     return out
@@ -574,7 +571,7 @@ def analyze_run(run_dir, *, figures: bool = True, speed_window: float = SAVGOL_W
         from .model.waves import far_field_speeds
 
         try:
-            waves = far_field_speeds(params.energy, float(getattr(setup, "strain", 0.0)), params.j_min)
+            waves = far_field_speeds(params.energy, float(setup.strain), params.j_min)
         except (ValueError, ArithmeticError):
             waves = {}
         sp = speed_report(np.asarray(ts["t"], float), xt, window=speed_window, spacing=setup.grid.spacing,
@@ -632,7 +629,7 @@ def analyze_run(run_dir, *, figures: bool = True, speed_window: float = SAVGOL_W
         an["state"] = None
         an["state_from"] = None
     an["energy"] = energy_measurements(ts)
-    gamma = gamma_measurements(ts, params.Gamma0) if getattr(setup, "name", "") == "centered" else None
+    gamma = gamma_measurements(ts, params.Gamma0) if setup.measures_gamma else None
     if gamma is None:
         gamma = {}
     gamma["Gamma_diss_snapshot"] = meas["Gamma_diss_snapshot"] if meas is not None else float("nan")

@@ -98,6 +98,7 @@ def compare_runs(runs, out: str | Path | None = None) -> Path:
     ``compare.png`` in the current directory)."""
     from .io import RunDirectory, read_timeseries
     from .plots import _plt
+    from .setups import setup_class
 
     runs = [Path(r) for r in runs]
     if not runs:
@@ -123,7 +124,7 @@ def compare_runs(runs, out: str | Path | None = None) -> Path:
             m = np.isfinite(v) & np.isfinite(np.asarray(ts["d_over_H"], float))
             ax_v.plot(np.asarray(ts["d_over_H"], float)[m], v[m], "-", color=colour, lw=1.0, label=label)
         curve = None
-        if cfg.setup.kind == "centered":
+        if setup_class(cfg.setup.kind).measures_gamma:  # the run wrote the J / Γ columns
             try:
                 from .studies.figures import _gamma_curve
 

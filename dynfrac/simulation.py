@@ -29,7 +29,7 @@ import numpy as np
 
 from . import __version__
 from .diagnostics.branches import snapshot_split
-from .diagnostics.tip import (TRANSIENT_TIME, VELOCITY_WINDOW, crack_anchor, format_event, locate_tip,  # noqa: F401
+from .diagnostics.tip import (TRANSIENT_TIME, VELOCITY_WINDOW, format_event, locate_tip,  # noqa: F401
                              smoothed_velocity, track_tip)
 from .io import (
     CheckpointWarning,
@@ -178,7 +178,7 @@ class Simulation:
         self.rundir = RunDirectory.create(out, config, command_line, force=force) if out is not None else None
         self.hash = config_hash(config)
         # setup-specific time-series columns (e.g. the J-integral of the centred crack)
-        self.columns = TIMESERIES_COLUMNS + list(getattr(self.setup, "extra_columns", ()))
+        self.columns = TIMESERIES_COLUMNS + list(self.setup.extra_columns)
         if config.run.threads:
             import numba
 
@@ -231,7 +231,7 @@ class Simulation:
                  f"iterations to residual {rep.residual:.2e} ({_time.perf_counter() - t0:.1f} s)")
         x0 = float(state.extra.get("x0", 0.0))  # the setup chooses its frame: x of column 0
         check_converged(rep, self.setup.relax_tol, self.setup.relax_max_iter)  # no run from a non-equilibrium start
-        tip = locate_tip(state.phi, self.grid.spacing, x0, self.setup.y0, anchor=crack_anchor(self.setup))
+        tip = locate_tip(state.phi, self.grid.spacing, x0, self.setup.y0, anchor=self.setup.crack_anchor)
         state.extra.update({"x0": x0, "x_tip0": tip.x, "events": [], "tip_t": [0.0], "tip_x": [tip.x], "x_tip": tip.x,
                             "y_tip": tip.y, "v": float("nan"), "v_max": 0.0, "wall": 0.0})
         return state, False
@@ -251,7 +251,7 @@ class Simulation:
         # the crack's own front (damage not connected to it is an event), with the jump guard
         prev = {"t": ex["tip_t"][-1], "x": ex["x_tip"], "y": ex["y_tip"]} if ex.get("tip_t") else None
         tip, new_events = track_tip(state.phi, h, ex["x0"], self.setup.y0, t, prev, ex.setdefault("events", []),
-                                    anchor=crack_anchor(self.setup), c_max=ENERGIES[self.params.energy].c_d)
+                                    anchor=self.setup.crack_anchor, c_max=ENERGIES[self.params.energy].c_d)
         for ev in new_events:
             self.log(format_event(ev))
         tt = ex["tip_t"] + [t]
@@ -280,9 +280,7 @@ class Simulation:
                 "E_total": en["T"] + en["U"] + state.dissipated, "max_speed": speed,
                 "min_phi": float(state.phi.min()), "damped": ex["damped"], "treadmill": ex["treadmill"],
                 "E_balance": en["T"] + en["U"] + state.dissipated + ex["damped"] + ex["treadmill"]}
-        observe = getattr(self.setup, "observe", None)
-        if observe is not None:  # setup-specific measurements, a pure function of (state, row)
-            row.update(observe(state, row))
+        row.update(self.setup.observe(state, row))  # setup-specific measurements, a pure function of (state, row)
         return row
 
     def _check_health(self, state, row=None):
@@ -642,7 +640,7 @@ class Simulation:
         from .model.waves import far_field_speeds
 
         try:
-            sp = far_field_speeds(self.params.energy, float(getattr(self.setup, "strain", 0.0)), self.params.j_min)
+            sp = far_field_speeds(self.params.energy, float(self.setup.strain), self.params.j_min)
         except (ValueError, ArithmeticError):  # noqa: BLE001 - a speed that cannot be computed is null
             return {"c_s_prestretched": None, "c_R_prestretched": None, "wave_speeds": None}
         return {"c_s_prestretched": sp["c_s_prestretched"], "c_R_prestretched": sp["c_R_prestretched"],

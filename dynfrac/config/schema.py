@@ -274,20 +274,10 @@ class Config(BaseModel):
 
     # --- derived ------------------------------------------------------------
     def model_params(self):
-        """The :class:`dynfrac.model.ModelParameters` of [model]."""
+        """The :class:`dynfrac.model.ModelParameters` of [model] (``ModelParameters.from_config``)."""
         from dynfrac.model.parameters import ModelParameters
 
-        m = self.model
-        return ModelParameters(
-            energy=m.energy,
-            degradation=m.degradation,
-            kinetic=m.kinetic,
-            e_c=m.e_c,
-            gamma0=m.gamma0,
-            beta=m.beta,
-            g_delta=m.g_delta,
-            j_min=m.j_min,
-        )
+        return ModelParameters.from_config(self.model)
 
     def delta_y(self) -> float:
         """Grip displacement δ_y (ξ): [loading] delta_y, or derived from w_over_gamma0."""

@@ -4,7 +4,9 @@ One pydantic model per TOML table — ``[model]``, ``[grid]``, ``[loading]``, ``
 ``[damping]``, ``[run]``, ``[output]`` — collected in :data:`SECTIONS` (in document order, which is
 also the order of ``config.toml`` and of the reference). Each field's bounds are pydantic
 constraints (``gt``, ``le``, …), which :mod:`dynfrac.config.messages` turns into the allowed ranges
-quoted in error messages, ``config.toml`` comments and the reference. Per-section resolution
+quoted in error messages, ``config.toml`` comments and the reference. The ``[model]`` keys' defaults,
+bounds, units and descriptions are not written here: :class:`ModelSection` builds its fields from the
+physics' own table, :data:`dynfrac.model.parameters.MODEL_PARAMETERS`. Per-section resolution
 (``model.e_c`` defaulting to 0.1, ``loading.w_over_gamma0`` to 2.0) is done here; the resolution and
 checks that involve several sections are in :class:`dynfrac.config.schema.Config`.
 """
@@ -15,14 +17,15 @@ from typing import Any, ClassVar, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 from pydantic_core import PydanticCustomError
 
+from dynfrac.model.parameters import DEFAULT_E_C, MODEL_PARAMETERS
+
 from .errors import ConfigError
 
 
 # --------------------------------------------------------------------------- registries
 def _registry(name: str) -> list[str]:
-    from dynfrac.model import DEGRADATIONS, ENERGIES, KINETICS
-
-    return sorted({"energy": ENERGIES, "degradation": DEGRADATIONS, "kinetic": KINETICS}[name])
+    """The allowed names of model key ``name`` ('energy', 'degradation', 'kinetic'): its registry's keys."""
+    return sorted(MODEL_PARAMETERS[name].choices)
 
 
 def _check_choice(value: str, registry: str) -> str:
@@ -39,6 +42,12 @@ def _f(default: Any, description: str, *, units: str = "", default_text: str | N
     if default_text is not None:
         extra["default_text"] = default_text
     return Field(default, description=description, json_schema_extra=extra, **constraints)
+
+
+def _model_field(name: str):
+    """The Field of model key ``name``, from its entry in :data:`dynfrac.model.parameters.MODEL_PARAMETERS`."""
+    spec = MODEL_PARAMETERS[name]
+    return _f(spec.default, spec.doc, units=spec.unit, default_text=spec.default_text, **spec.constraints())
 
 
 _BASE_CONFIG = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
@@ -59,44 +68,21 @@ class _Section(BaseModel):
 
 # --------------------------------------------------------------------------- sections
 class ModelSection(_Section):
-    """[model] — the physics (dynfrac.model)."""
+    """[model] — the physics (dynfrac.model): defaults, bounds, units and meanings from
+    :data:`dynfrac.model.parameters.MODEL_PARAMETERS` (the fields below only give each key its type)."""
 
     section: ClassVar[str] = "model"
 
-    energy: str = _f(
-        "neo-hookean",
-        "Strain energy: 'neo-hookean' (2D incompressible, J_min-regularised) or 'linear' "
-        "(linear elastic, ℓ = 0, c_d = 2 c_s).",
-    )
-    degradation: str = _f(
-        "kkl", "Degradation set: 'kkl' (g = 4φ³ − 3φ⁴, w = 1 − g) or 'modified' (g = φ⁴, w = 1 − φ)."
-    )
-    kinetic: str = _f(
-        "g_delta",
-        "Kinetic (mass) degradation f(φ): 'g' (f = g, c_pz = c_s), 'one' (f = 1) or "
-        "'g_delta' (f = (g + g_δ)/(1 + g_δ)).",
-    )
-    g_delta: float = _f(1e-2, "g_δ of the 'g_delta' kinetic degradation (mass floor g_δ/(1+g_δ)); values below 1e-3 diverge at any dt and are refused.", ge=0.0, le=1000.0)
-    e_c: float | None = _f(
-        None,
-        "Threshold energy density e_c/μ. Give e_c or gamma0, not both.",
-        units="μ",
-        default_text="0.1 (unless gamma0 is given)",
-        gt=0.0,
-        le=10.0,
-    )
-    gamma0: float | None = _f(
-        None,
-        "Fracture energy Γ0/μξ = 4 e_c ∫₀¹√w dφ (KKL: e_c = 0.1 ↔ 0.2866). Give e_c or gamma0, not both.",
-        units="μξ",
-        default_text="derived from e_c",
-        gt=0.0,
-        le=40.0,
-    )
-    beta: float = _f(0.28, "Dissipation time β = τ c_s/ξ.", units="ξ/c_s", gt=0.0, le=1000.0)
-    j_min: float = _f(0.2, "J_min of the neo-Hookean regularisation (1/J² replaced below J_min).", gt=0.0, lt=1.0)
+    energy: str = _model_field("energy")
+    degradation: str = _model_field("degradation")
+    kinetic: str = _model_field("kinetic")
+    g_delta: float = _model_field("g_delta")
+    e_c: float | None = _model_field("e_c")
+    gamma0: float | None = _model_field("gamma0")
+    beta: float = _model_field("beta")
+    j_min: float = _model_field("j_min")
 
-    @field_validator("energy", "degradation", "kinetic")
+    @field_validator(*(s.name for s in MODEL_PARAMETERS.values() if s.choices is not None))
     @classmethod
     def _known_choice(cls, v: str, info):
         return _check_choice(v, info.field_name)
@@ -104,8 +90,13 @@ class ModelSection(_Section):
     @model_validator(mode="after")
     def _resolve(self):
         if self.e_c is None and self.gamma0 is None:
-            self._set("e_c", 0.1)
+            self._set("e_c", DEFAULT_E_C)
         return self
+
+
+if tuple(ModelSection.model_fields) != tuple(MODEL_PARAMETERS):  # one key in the table, one field here
+    raise TypeError(f"ModelSection's keys {tuple(ModelSection.model_fields)} are not those of "
+                    f"dynfrac.model.parameters.MODEL_PARAMETERS {tuple(MODEL_PARAMETERS)}")
 
 
 class GridSection(_Section):
@@ -324,8 +315,7 @@ SECTIONS: dict[str, type[_Section]] = {
 #: one of each pair, and overriding one removes the other from the base document
 #: (:func:`dynfrac.config.overrides.apply_overrides`).
 EXCLUSIVE_KEYS: dict[tuple[str, str], str] = {
-    ("model", "e_c"): "gamma0",
-    ("model", "gamma0"): "e_c",
+    **{("model", s.name): s.exclusive_with for s in MODEL_PARAMETERS.values() if s.exclusive_with},
     ("loading", "w_over_gamma0"): "delta_y",
     ("loading", "delta_y"): "w_over_gamma0",
 }

@@ -372,13 +372,10 @@ def split_info(phi: np.ndarray, spacing: float, x0: float = 0.0, y0: float = 0.0
 
 def snapshot_split(phi, setup, x0: float) -> SplitInfo:
     """``split_info`` of a φ snapshot (ny, nx) whose column 0 is at ``x0`` (ξ), as the run and the analysis
-    read it: the whole strip, or the centred crack's right half only (x ≥ x_centre; branches run in +x).
-    ``setup``: the run's setup object (its grid spacing, y0, name and, for the centred crack, centre_col)."""
-    h = setup.grid.spacing
-    if getattr(setup, "name", "") == "centered":
-        i_c = int(setup.centre_col)
-        phi, x0 = phi[:, i_c:], x0 + i_c * h
-    return split_info(phi, h, x0, setup.y0)
+    read it: the part ``setup.analysis_window`` gives (the whole strip, or the centred crack's right half
+    only, x ≥ x_centre; branches run in +x). ``setup``: the run's ``dynfrac.setups.Setup``."""
+    phi, x0 = setup.analysis_window(phi, x0)
+    return split_info(phi, setup.grid.spacing, x0, setup.y0)
 
 
 def branch_half_angle(phi: np.ndarray, spacing: float, window: tuple[float, float] = (5.0, 30.0), *,

@@ -14,7 +14,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels.operators import laplacian
-from ..model import DEGRADATIONS, KINETICS
 
 
 def damping_power(state, params, spacing: float, eta_columns) -> float:
@@ -22,8 +21,8 @@ def damping_power(state, params, spacing: float, eta_columns) -> float:
     eta = np.asarray(eta_columns, dtype=np.float64)
     if not np.any(eta):
         return 0.0
-    degr = DEGRADATIONS[params.degradation].fn.py_func
-    kin = KINETICS[params.kinetic].fn.py_func
+    degr = params.physics.degradation.fn.py_func
+    kin = params.physics.kinetic.fn.py_func
     phi = np.asarray(state.phi[1:-1, 1:-1], dtype=np.float64)
     g, dg, _, _ = degr(phi)
     f, _ = kin(g, dg, params.g_delta)

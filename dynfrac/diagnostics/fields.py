@@ -29,7 +29,7 @@ from ..model import ENERGIES, ModelParameters
 
 def nonlinearity_ratio(ux, uy, params: ModelParameters, spacing: float) -> np.ndarray:
     """r = ‖∂e^nl/∂F‖ / ‖∂e^le/∂F‖ at element centres, shape (ny−1, nx−1) (0/0 → 0, x/0 → inf)."""
-    energy = ENERGIES[params.energy]
+    energy = params.physics.energy
     lin = ENERGIES[energy.linearisation]
     F = element_F(np.asarray(ux, dtype=np.float64), np.asarray(uy, dtype=np.float64), float(spacing))
     P = stress_on(energy, F, params.j_min)

@@ -40,7 +40,7 @@ import numpy as np
 
 from ..kernels.pointwise import energy_on, stress_on
 from ..kernels.operators import corner_mean, element_F
-from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
+from ..model import ModelParameters
 
 
 def _get(state, name):
@@ -88,9 +88,9 @@ def _element_fields(state, params: ModelParameters, spacing: float, phase_field_
     h = float(spacing)
     phi = _get(state, "phi")
     ux, uy = _get(state, "ux"), _get(state, "uy")
-    energy = ENERGIES[params.energy]
-    degr = DEGRADATIONS[params.degradation].fn.py_func
-    kin = KINETICS[params.kinetic].fn.py_func
+    energy = params.physics.energy
+    degr = params.physics.degradation.fn.py_func
+    kin = params.physics.kinetic.fn.py_func
     g, dg, w, _ = degr(phi)
     f, _ = kin(g, dg, params.g_delta)
     F = element_F(ux, uy, h)

@@ -58,9 +58,14 @@ class Tip:
 
 
 def crack_anchor(setup) -> object:
-    """The ``anchor`` of ``crack_mask`` for a setup: the strip's crack runs in from the left edge
-    ("left"); the centred seed holds the centre node (centre row, centre column)."""
-    if getattr(setup, "name", "") == "centered":
+    """The ``anchor`` of ``crack_mask`` for a setup: ``setup.crack_anchor`` (``dynfrac.setups.Setup``; the
+    strip's crack runs in from the left edge, "left"; the centred seed holds the centre node (centre row,
+    centre column)). The run and the analysis read the attribute directly; this function also accepts a
+    bare stand-in without it (``name``, ``grid.ny``, ``centre_col``), read by its ``name``."""
+    anchor = getattr(type(setup), "crack_anchor", None)
+    if anchor is not None:
+        return setup.crack_anchor
+    if getattr(setup, "name", "") == "centered":  # a stand-in object, not a Setup
         return ((setup.grid.ny - 1) // 2, int(setup.centre_col))
     return "left"
 

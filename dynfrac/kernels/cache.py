@@ -72,8 +72,15 @@ def cache_dir() -> Path:
     return Path(tempfile.mkdtemp(prefix="dynfrac-kernels-"))
 
 
-def _source(template: str, energy: str, degradation: str, kinetic: str) -> str:
+def _source(template: str, energy: str, degradation: str, kinetic: str, constants: dict | None = None) -> str:
     text = (_HERE / f"{template}.py").read_text(encoding="utf-8")
+    if constants:  # the template's line assigning these names (e.g. ``BX, BY, STORE = 32, 8, "float64"``)
+        names = ", ".join(constants)
+        lines = [ln for ln in text.splitlines(keepends=True) if ln.startswith(f"{names} = ")]
+        if len(lines) != 1:
+            raise RuntimeError(f"{template}.py: expected one line assigning {names}")
+        values = ", ".join(repr(v) for v in constants.values())
+        text = text.replace(lines[0], f"{names} = {values}  # bound by dynfrac.kernels.cache\n")
     if _PLACEHOLDER not in text:
         raise RuntimeError(f"{template}.py: the physics placeholder line {_PLACEHOLDER.strip()!r} is missing")
     bindings = _BINDINGS.format(energy=energy, degradation=degradation, kinetic=kinetic)
@@ -82,7 +89,8 @@ def _source(template: str, energy: str, degradation: str, kinetic: str) -> str:
     text = text.replace(_PLACEHOLDER, bindings)
     text = text.replace("from .common import", "from dynfrac.kernels.common import")
     text = text.replace("from .stencil import", "from dynfrac.kernels.stencil import")
-    text = text.replace("_OPTS = dict(", "_OPTS = dict(cache=True, ")
+    text = text.replace("_OPTS = dict(", "_OPTS = dict(cache=True, ")  # cpu_kernels
+    text = text.replace("_KOPTS = dict(", "_KOPTS = dict(cache=True, ")  # cuda_kernels
     head = _HEADER.format(template=template, energy=energy, degradation=degradation, kinetic=kinetic)
     # the template's own `from __future__` line must stay first: put the header after it
     fut = "from __future__ import annotations\n"
@@ -104,10 +112,13 @@ def _digest(template: str, text: str) -> str:
     return h.hexdigest()[:16]
 
 
-def kernel_module(template: str, *, energy: str, degradation: str, kinetic: str):
-    """The compiled-on-disk kernel module of ``template`` for this physics combination (loaded once per process)."""
-    text = _source(template, energy, degradation, kinetic)
-    name = f"dynfrac_{template}_{energy.replace('-', '_')}_{degradation}_{kinetic}_{_digest(template, text)}"
+def kernel_module(template: str, *, energy: str, degradation: str, kinetic: str, constants: dict | None = None):
+    """The compiled-on-disk kernel module of ``template`` for this physics combination (loaded once per process);
+    ``constants``: further module globals the template binds by name (``cuda_kernels``: block shape, dtype)."""
+    text = _source(template, energy, degradation, kinetic, constants)
+    extra = "".join(f"_{v}" for v in (constants or {}).values())
+    name = (f"dynfrac_{template}_{energy.replace('-', '_')}_{degradation}_{kinetic}{extra}_"
+            f"{_digest(template, text)}")
     if name in _LOADED:
         return _LOADED[name]
     d = cache_dir()

@@ -178,3 +178,37 @@ class StepConstants:
     @classmethod
     def from_params(cls, params, spacing: float, dt: float) -> "StepConstants":
         return cls(dt, spacing, params.kappa, params.chi, params.ec, params.g_delta, params.j_min)
+
+    def array(self, boundaries: "Boundaries") -> np.ndarray:
+        """The step's scalars as the one float64 array the cpu and cuda kernels take, in ``CONSTANTS`` order
+        (left/right: 1.0 = mirror, 0.0 = fixed)."""
+        left, right = boundaries.codes
+        return np.array([self.dt, self.spacing, self.kappa, self.chi, self.e_c, self.g_delta, self.j_min,
+                         float(left == MIRROR), float(right == MIRROR)], dtype=np.float64)
+
+
+#: the order of ``StepConstants.array`` (what the kernels read as ``cst[0]`` … ``cst[8]``)
+CONSTANTS = ("dt", "spacing", "kappa", "chi", "e_c", "g_delta", "j_min", "left", "right")
+
+
+class StepperBase:
+    """What every backend's stepper does on construction (the one place the time step is checked):
+
+    - ``check_stability``: ``params.check_time_step(dt, Δ, phi_substeps)`` (the same limits the configuration
+      applies at load; a run passes False, having checked them there with the grips' strain);
+    - ``params``, ``grid``, ``dt`` (ξ/c_s), ``phi_substeps``, ``boundaries`` (default: mirror/fixed as
+      ``Boundaries()``), ``const`` (``StepConstants``).
+
+    Subclasses add their buffers and ``step(state, nsteps)`` / the ``damping`` property.
+    """
+
+    name = "?"
+
+    def _init_common(self, params, grid: "Grid", dt: float, boundaries: "Boundaries | None",
+                     check_stability: bool, phi_substeps: int) -> None:
+        if check_stability:
+            params.check_time_step(dt, grid.spacing, phi_substeps=phi_substeps)
+        self.params, self.grid, self.dt = params, grid, float(dt)
+        self.phi_substeps = int(phi_substeps)
+        self.boundaries = boundaries or Boundaries()
+        self.const = StepConstants.from_params(params, grid.spacing, dt)

@@ -61,7 +61,7 @@ import numpy as np
 
 from ..model import ModelParameters
 from .cache import kernel_module
-from .common import Boundaries, Grid, State, StepConstants, band_from_row_minima
+from .common import Boundaries, Grid, State, StepperBase, band_from_row_minima
 from .cpu_kernels import _NR, _NRS
 
 def _nonzero_spans(eta: np.ndarray) -> np.ndarray:
@@ -88,7 +88,7 @@ def default_blocks(ny: int) -> int:
     return max(1, min(2 * t, (ny - 2) // 16))
 
 
-class CpuStepper:
+class CpuStepper(StepperBase):
     """Advance a ``State`` with the fused Numba kernels (same arguments as ReferenceStepper)."""
 
     name = "cpu"
@@ -96,12 +96,8 @@ class CpuStepper:
     def __init__(self, params: ModelParameters, grid: Grid, dt: float, boundaries: Boundaries | None = None,
                  damping: np.ndarray | None = None, check_stability: bool = True, nblocks: int | None = None,
                  phi_substeps: int = 1):
-        if check_stability:
-            params.check_time_step(dt, grid.spacing, phi_substeps=phi_substeps)
-        self.params, self.grid, self.dt = params, grid, float(dt)
-        self.phi_substeps = int(phi_substeps)
-        self.boundaries = boundaries or Boundaries()
-        self.const = StepConstants.from_params(params, grid.spacing, dt)
+        self._init_common(params, grid, dt, boundaries, check_stability, phi_substeps)
+        self._cst = self.const.array(self.boundaries)  # the kernels' scalars, one array
         # the kernels of this physics combination, compiled once per machine (dynfrac.kernels.cache)
         self.kernels = kernel_module("cpu_kernels", energy=params.energy, degradation=params.degradation,
                                      kinetic=params.kinetic)
@@ -156,7 +152,6 @@ class CpuStepper:
         """φ_{c+1} on the band [ja, jb) by ``phi_substeps`` forward-Euler sub-steps with u_c, v_c frozen:
         returns rows ja − 1 … jb of it."""
         c = self.const
-        left, right = self.boundaries.codes
         k_ = self.kernels
         nb, nx = jb - ja, s.phi.shape[1]
         key = (nb, nx, s.dtype)
@@ -165,15 +160,14 @@ class CpuStepper:
             self._band = (np.empty((nb, nx)), np.empty((nb, nx), s.dtype), np.empty((nb, nx), s.dtype),
                           np.empty((nb + 2, nx), s.dtype), np.empty((nb + 2, nx), s.dtype))
         be, bvx, bvy, a, b = self._band
-        k_._phi_prepare(s.phi, s.ux, s.uy, s.vx, s.vy, ja, jb, left, right, c.dt, c.spacing, c.g_delta,
-                     c.j_min, second, min(self.nblocks, nb), self._buffers(s)[1][0], be, bvx, bvy)
+        k_._phi_prepare(s.phi, s.ux, s.uy, s.vx, s.vy, ja, jb, self._cst, second, min(self.nblocks, nb),
+                        self._buffers(s)[1][0], be, bvx, bvy)
         a[...] = s.phi[ja - 1:jb + 1]
         b[0], b[-1] = a[0], a[-1]
         k = self.phi_substeps
         chidt = c.chi * c.dt / k
         for _ in range(k):
-            k_._phi_substep(a, b, be, bvx, bvy, left, right, c.kappa, chidt, c.e_c, c.g_delta,
-                            1.0 / (c.spacing * c.spacing))
+            k_._phi_substep(a, b, be, bvx, bvy, self._cst, chidt)
             a, b = b, a
         return a
 
@@ -185,7 +179,6 @@ class CpuStepper:
         if s.phi.shape != (self.grid.ny, self.grid.nx):
             raise ValueError(f"state shape {s.phi.shape} does not match the grid {self.grid.shape}")
         c = self.const
-        left, right = self.boundaries.codes
         k_ = self.kernels
         sp, (scr, scr_s, red) = self._buffers(s)
         h2 = c.spacing * c.spacing
@@ -203,15 +196,13 @@ class CpuStepper:
                         ja, jb = band
                         sub = self._substeps(s, ja, jb, n > 0)
                 k_._sweep(s.phi, s.ux, s.uy, s.vx, s.vy, s.ax, s.ay,
-                       sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"], etas, spans, left, right,
-                       c.dt, c.spacing, c.kappa, c.chi, c.e_c, c.g_delta, c.j_min, n > 0, self.nblocks,
-                       scr, scr_s, red, ja, jb, sub, rmin, self.phi_substeps > 1)
+                       sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"], etas, spans, self._cst, n > 0,
+                       self.nblocks, scr, scr_s, red, ja, jb, sub, rmin, self.phi_substeps > 1)
                 self._swap(s, sp)
                 s.dissipated += float(red.sum()) * h2
                 s.step += 1
                 done += 1
         finally:
             if done:  # v of the last step taken is still the partial Beeman sum: complete it
-                k_._finish(s.phi, s.ux, s.uy, s.vx, s.vy, left, right, c.dt, c.spacing, c.g_delta,
-                        c.j_min, self.nblocks, scr)
+                k_._finish(s.phi, s.ux, s.uy, s.vx, s.vy, self._cst, self.nblocks, scr)
         return s

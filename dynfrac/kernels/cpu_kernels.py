@@ -307,12 +307,13 @@ def _copy_row(src, r, dst, rd):
 @numba.njit(**_OPTS)
 def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
            phi1, ux1, uy1, vx1, vy1,
-           etas, spans, left, right, dt, h, kappa, chi, e_c, g_delta, j_min,
-           second, nblocks, scratch, scratch_s, red, ja, jb, sub, rmin, sub_on):
+           etas, spans, cst, second, nblocks, scratch, scratch_s, red, ja, jb, sub, rmin, sub_on):
     """One sweep: (φ_c, u_c, v_c partial if ``second`` else complete, a_{c−1})
     → (φ_{c+1}, u_{c+1}, v_{c+1} partial, a_c in place); red[r] = the energy row r's φ update released
     (``_booked_row``, Δ² aside); rmin[r] = min_row φ_{c+1}. Node rows [ja, jb) take φ_{c+1} from ``sub``
-    (``CpuStepper._substeps``)."""
+    (``CpuStepper._substeps``). ``cst``: the step's scalars (``StepConstants.array``)."""
+    dt, h, kappa, chi, e_c, g_delta, j_min = cst[0], cst[1], cst[2], cst[3], cst[4], cst[5], cst[6]
+    left, right = int(cst[7]), int(cst[8])
     ny, nx = phi0.shape
     nint = ny - 2
     inv = 0.5 / h
@@ -396,9 +397,10 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
 
 
 @numba.njit(**_OPTS)
-def _finish(phi, ux, uy, vx, vy, left, right, dt, h, g_delta, j_min,
-            nblocks, scratch):
+def _finish(phi, ux, uy, vx, vy, cst, nblocks, scratch):
     """Complete the partial v in place: v += 5Δt/12 ∇·(g_e(φ) P⁰(u))/f(φ) (as step 2 of ``_sweep``)."""
+    dt, h, g_delta, j_min = cst[0], cst[1], cst[5], cst[6]
+    left, right = int(cst[7]), int(cst[8])
     ny, nx = phi.shape
     nint = ny - 2
     inv = 0.5 / h
@@ -422,11 +424,12 @@ def _finish(phi, ux, uy, vx, vy, left, right, dt, h, g_delta, j_min,
 
 
 @numba.njit(**_OPTS)
-def _phi_prepare(phi, ux, uy, vx, vy, ja, jb, left, right, dt, h, g_delta,
-                 j_min, second, nblocks, scratch, be, bvx, bvy):
+def _phi_prepare(phi, ux, uy, vx, vy, ja, jb, cst, second, nblocks, scratch, be, bvx, bvy):
     """Frozen inputs of the φ sub-steps on the band [ja, jb): e at the nodes (mean of the four elements'
     e(F(u_c))) → be, and v_c complete (the partial Beeman sum finished as in ``_finish`` when ``second``)
     → bvx, bvy; band row r is row r − ja of these arrays."""
+    dt, h, g_delta, j_min = cst[0], cst[1], cst[5], cst[6]
+    left, right = int(cst[7]), int(cst[8])
     nx = phi.shape[1]
     n = jb - ja
     inv = 0.5 / h
@@ -457,10 +460,13 @@ def _phi_prepare(phi, ux, uy, vx, vy, ja, jb, left, right, dt, h, g_delta,
 
 
 @numba.njit(**_OPTS)
-def _phi_substep(src, dst, be, bvx, bvy, left, right, kappa, chidt, e_c, g_delta, ih2):
+def _phi_substep(src, dst, be, bvx, bvy, cst, chidt):
     """One forward-Euler φ sub-step (irreversibility, φ ≥ 0) on the band: src, dst hold node rows
     ja − 1 … jb (the first and last are held at φ_c). (The energy released is booked once per step, from
-    φ_c and φ_{c+1}, by ``_booked_row``: the sub-steps' exact changes telescope.)"""
+    φ_c and φ_{c+1}, by ``_booked_row``: the sub-steps' exact changes telescope.) ``chidt`` = χΔt/k."""
+    h, kappa, e_c, g_delta = cst[1], cst[2], cst[4], cst[5]
+    left, right = int(cst[7]), int(cst[8])
+    ih2 = 1.0 / (h * h)
     nb, nx = src.shape[0] - 2, src.shape[1]
     for lr in prange(1, nb + 1):
         for i in range(1, nx - 1):

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
-from .common import MIRROR, Boundaries, Grid, State, StepConstants, band_from_row_minima
+from .common import MIRROR, Boundaries, Grid, State, StepperBase, band_from_row_minima
 from .operators import corner_mean, discrete_energies, divergence, element_F, laplacian, node_mean
 from .pointwise import energy_on, stress_on
 from .stencil import beeman_u, phi_euler, phi_rate, released_local
@@ -57,7 +57,7 @@ def phi_band(phi: np.ndarray) -> tuple[int, int] | None:
     return band_from_row_minima(np.min(phi, axis=1))
 
 
-class ReferenceStepper:
+class ReferenceStepper(StepperBase):
     """Advance a ``State`` by the scheme of §A.2 in vectorised NumPy.
 
     Args:
@@ -71,12 +71,7 @@ class ReferenceStepper:
 
     def __init__(self, params: ModelParameters, grid: Grid, dt: float, boundaries: Boundaries | None = None,
                  damping: np.ndarray | None = None, check_stability: bool = True, phi_substeps: int = 1):
-        if check_stability:
-            params.check_time_step(dt, grid.spacing, phi_substeps=phi_substeps)
-        self.params, self.grid, self.dt = params, grid, float(dt)
-        self.phi_substeps = int(phi_substeps)
-        self.boundaries = boundaries or Boundaries()
-        self.const = StepConstants.from_params(params, grid.spacing, dt)
+        self._init_common(params, grid, dt, boundaries, check_stability, phi_substeps)
         self.energy = ENERGIES[params.energy]
         self.degr = DEGRADATIONS[params.degradation].fn.py_func
         self.kin = KINETICS[params.kinetic].fn.py_func

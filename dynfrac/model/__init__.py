@@ -2,8 +2,11 @@
 from .degradation import DEGRADATIONS, KINETICS, DegradationSet, Kinetic
 from .energies import ENERGIES, StrainEnergy
 from .parameters import (
+    MODEL_PARAMETERS,
     ModelParameters,
     ParameterError,
+    ParamSpec,
+    Physics,
     StabilityLimits,
     beeman_stability_constant,
     delta_y_from_load,
@@ -18,8 +21,11 @@ __all__ = [
     "DegradationSet",
     "Kinetic",
     "StrainEnergy",
+    "MODEL_PARAMETERS",
     "ModelParameters",
     "ParameterError",
+    "ParamSpec",
+    "Physics",
     "StabilityLimits",
     "beeman_stability_constant",
     "delta_y_from_load",

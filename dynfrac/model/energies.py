@@ -117,3 +117,9 @@ ENERGIES: dict[str, StrainEnergy] = {
         "linear elastic approximation (tr ε)² + tr(ε²) (ℓ = 0)",
     ),
 }
+
+
+def strain_energy(energy: str | StrainEnergy) -> StrainEnergy:
+    """The entry of ``ENERGIES`` named ``energy``, or ``energy`` itself if it is one already (a resolved
+    ``ModelParameters.physics.energy``)."""
+    return energy if isinstance(energy, StrainEnergy) else ENERGIES[energy]

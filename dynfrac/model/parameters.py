@@ -5,18 +5,28 @@ Units: length ξ, energy density μ, mass density ρ = 1, so c_s = 1 and time is
 strain energy, degradation set and kinetic degradation. Derived:
 κ = 2 e_c ξ², τ = β, χ = 1/(2 τ e_c), Γ0 = 4 e_c ξ ∫₀¹ √w dφ, and the explicit
 stability limits of the scheme for a grid spacing Δ.
+
+Every input's default, bounds, unit and meaning is written once, in :data:`MODEL_PARAMETERS` (one
+:class:`ParamSpec` per key, in the order of the configuration's ``[model]`` table). The configuration's
+``[model]`` section (``dynfrac.config.sections.ModelSection``) builds its fields from it, and
+:class:`ModelParameters` takes its defaults and range checks from it; a configuration becomes
+ModelParameters through :meth:`ModelParameters.from_config` only (``Config.model_params()`` calls it).
+The registry entries the names stand for are resolved once, on construction, into
+``ModelParameters.physics`` (:class:`Physics`).
 """
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import InitVar, dataclass, field
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 from scipy.integrate import quad
 
-from .degradation import DEGRADATIONS, KINETICS
-from .energies import ENERGIES
+from .degradation import DEGRADATIONS, KINETICS, DegradationSet, Kinetic
+from .energies import ENERGIES, StrainEnergy, strain_energy
 from .stability import SAFETY, auto_fraction, StabilityLimits, elastic_limit, light_mass_limit, substeps_for
 
 
@@ -36,6 +46,124 @@ class ParameterError(ValueError):
 def _require(cond: bool, field_name: str, message: str) -> None:
     if not cond:
         raise ParameterError(field_name, message)
+
+
+# --------------------------------------------------------------------------- the parameter table
+@dataclass(frozen=True)
+class ParamSpec:
+    """One model parameter: its default, allowed values, unit and meaning (the one place they are written).
+
+    A number has the bounds ``lo`` and ``hi`` (``lo_open``/``hi_open``: the bound itself excluded); a name has
+    ``choices``, the registry it names an entry of. ``default_text`` is how the reference writes a default that
+    is resolved later (``None`` → the default itself); ``exclusive_with`` names the other key of a mutually
+    exclusive pair.
+    """
+
+    name: str
+    default: Any
+    doc: str
+    unit: str = ""
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = True
+    hi_open: bool = False
+    choices: Mapping[str, Any] | None = None
+    default_text: str | None = None
+    exclusive_with: str | None = None
+
+    @property
+    def key(self) -> str:
+        """The dotted configuration key errors name, ``model.<name>``."""
+        return f"model.{self.name}"
+
+    def constraints(self) -> dict[str, float]:
+        """The bounds as pydantic constraints (``gt``/``ge``, ``lt``/``le``)."""
+        out: dict[str, float] = {}
+        if self.lo is not None:
+            out["gt" if self.lo_open else "ge"] = self.lo
+        if self.hi is not None:
+            out["lt" if self.hi_open else "le"] = self.hi
+        return out
+
+    def interval(self) -> str:
+        """The bounds as an interval, ``(0, 10]``."""
+        return (f"{'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}{')' if self.hi_open else ']'}")
+
+    def contains(self, value) -> bool:
+        """``value`` is a finite number within the bounds."""
+        if not _finite(value):
+            return False
+        above = self.lo is None or (self.lo < value if self.lo_open else self.lo <= value)
+        return above and (self.hi is None or (value < self.hi if self.hi_open else value <= self.hi))
+
+    def check(self, value) -> None:
+        """Raise a ParameterError naming the key unless ``value`` is within the bounds."""
+        _require(self.contains(value), self.key, f"must be in {self.interval()}, got {value}")
+
+    def check_choice(self, value) -> None:
+        """Raise a ParameterError naming the key unless ``value`` names an entry of ``choices``."""
+        _require(value in self.choices, self.key, f"must be one of {sorted(self.choices)}, got {value!r}")
+
+
+#: e_c/μ when neither e_c nor gamma0 is given
+DEFAULT_E_C = 0.1
+
+#: Every model parameter, in the order of the configuration's [model] table (config.toml, the reference).
+MODEL_PARAMETERS: dict[str, ParamSpec] = {s.name: s for s in (
+    ParamSpec(
+        "energy", "neo-hookean",
+        "Strain energy: 'neo-hookean' (2D incompressible, J_min-regularised) or 'linear' "
+        "(linear elastic, ℓ = 0, c_d = 2 c_s).",
+        choices=ENERGIES,
+    ),
+    ParamSpec(
+        "degradation", "kkl",
+        "Degradation set: 'kkl' (g = 4φ³ − 3φ⁴, w = 1 − g) or 'modified' (g = φ⁴, w = 1 − φ).",
+        choices=DEGRADATIONS,
+    ),
+    ParamSpec(
+        "kinetic", "g_delta",
+        "Kinetic (mass) degradation f(φ): 'g' (f = g, c_pz = c_s), 'one' (f = 1) or "
+        "'g_delta' (f = (g + g_δ)/(1 + g_δ)).",
+        choices=KINETICS,
+    ),
+    ParamSpec(
+        "g_delta", 1e-2,
+        "g_δ of the 'g_delta' kinetic degradation (mass floor g_δ/(1+g_δ)); values below 1e-3 diverge at any dt "
+        "and are refused.",
+        lo=0.0, hi=1000.0, lo_open=False,
+    ),
+    ParamSpec(
+        "e_c", None,
+        "Threshold energy density e_c/μ. Give e_c or gamma0, not both.",
+        unit="μ", lo=0.0, hi=10.0,
+        default_text=f"{DEFAULT_E_C:g} (unless gamma0 is given)", exclusive_with="gamma0",
+    ),
+    ParamSpec(
+        "gamma0", None,
+        "Fracture energy Γ0/μξ = 4 e_c ∫₀¹√w dφ (KKL: e_c = 0.1 ↔ 0.2866). Give e_c or gamma0, not both.",
+        unit="μξ", lo=0.0, hi=40.0,
+        default_text="derived from e_c", exclusive_with="e_c",
+    ),
+    ParamSpec("beta", 0.28, "Dissipation time β = τ c_s/ξ.", unit="ξ/c_s", lo=0.0, hi=1000.0),
+    ParamSpec(
+        "j_min", 0.2, "J_min of the neo-Hookean regularisation (1/J² replaced below J_min).",
+        lo=0.0, hi=1.0, hi_open=True,
+    ),
+)}
+
+
+@dataclass(frozen=True)
+class Physics:
+    """The registry entries a :class:`ModelParameters` names, resolved once when it is made."""
+
+    energy: StrainEnergy  #: ``ENERGIES[params.energy]``
+    degradation: DegradationSet  #: ``DEGRADATIONS[params.degradation]``
+    kinetic: Kinetic  #: ``KINETICS[params.kinetic]``
+
+    @classmethod
+    def resolve(cls, energy: str, degradation: str, kinetic: str) -> "Physics":
+        return cls(ENERGIES[energy], DEGRADATIONS[degradation], KINETICS[kinetic])
 
 
 @lru_cache(maxsize=None)
@@ -76,11 +204,18 @@ def beeman_stability_constant() -> float:
     return lo
 
 
+_P = MODEL_PARAMETERS
+_CHOICES = tuple(s for s in MODEL_PARAMETERS.values() if s.choices is not None)
+
+
 @dataclass(frozen=True)
 class ModelParameters:
-    """Validated model parameters (dimensionless).
+    """Validated model parameters (dimensionless); defaults and bounds from :data:`MODEL_PARAMETERS`.
 
-    Give exactly one of ``e_c`` (e_c/μ) and ``gamma0`` (Γ0/μξ); the other is derived.
+    Give exactly one of ``e_c`` (e_c/μ) and ``gamma0`` (Γ0/μξ); the other is derived. From a configuration:
+    :meth:`from_config`. ``physics`` (an attribute, not a dataclass field) holds the registry entries the
+    names stand for (:class:`Physics`), resolved on construction; the names themselves stay the parameters
+    (compared, hashed, keyed on by the kernel caches).
 
     With kinetic 'g_delta', g_δ below ``G_DELTA_MIN`` is refused here, on construction (a ParameterError
     naming ``model.g_delta``), whatever Δt or backend follows. ``allow_unstable_g_delta=True`` lifts that one
@@ -89,53 +224,58 @@ class ModelParameters:
     ``as_dict``) and ``dataclasses.replace`` does not carry it over.
     """
 
-    energy: str = "neo-hookean"
-    degradation: str = "kkl"
-    kinetic: str = "g_delta"
-    e_c: float | None = None
-    gamma0: float | None = None
-    beta: float = 0.28
-    g_delta: float = 1e-2
-    j_min: float = 0.2
+    energy: str = _P["energy"].default
+    degradation: str = _P["degradation"].default
+    kinetic: str = _P["kinetic"].default
+    e_c: float | None = _P["e_c"].default
+    gamma0: float | None = _P["gamma0"].default
+    beta: float = _P["beta"].default
+    g_delta: float = _P["g_delta"].default
+    j_min: float = _P["j_min"].default
     _ec: float = field(init=False, repr=False, default=0.0)
     allow_unstable_g_delta: InitVar[bool] = False
 
+    @classmethod
+    def from_config(cls, model) -> "ModelParameters":
+        """The parameters of a configuration's [model] section (``dynfrac.config.ModelSection``, or any object
+        with the attributes named in :data:`MODEL_PARAMETERS`): the one way from a configuration to
+        ModelParameters (``Config.model_params()`` calls it)."""
+        return cls(**{name: getattr(model, name) for name in MODEL_PARAMETERS})
+
     def __post_init__(self, allow_unstable_g_delta: bool = False):
-        _require(self.energy in ENERGIES, "model.energy", f"must be one of {sorted(ENERGIES)}, got {self.energy!r}")
-        _require(
-            self.degradation in DEGRADATIONS,
-            "model.degradation",
-            f"must be one of {sorted(DEGRADATIONS)}, got {self.degradation!r}",
-        )
-        _require(self.kinetic in KINETICS, "model.kinetic", f"must be one of {sorted(KINETICS)}, got {self.kinetic!r}")
+        for spec in _CHOICES:  # energy, degradation, kinetic
+            spec.check_choice(getattr(self, spec.name))
+        object.__setattr__(self, "physics", Physics.resolve(self.energy, self.degradation, self.kinetic))
         if self.e_c is not None and self.gamma0 is not None:
             raise ParameterError("model.e_c", "give either e_c or gamma0, not both")
         if self.e_c is None and self.gamma0 is None:
-            object.__setattr__(self, "e_c", 0.1)
+            object.__setattr__(self, "e_c", DEFAULT_E_C)
         if self.e_c is not None:
-            _require(_finite(self.e_c) and 0.0 < self.e_c <= 10.0, "model.e_c", f"must be in (0, 10], got {self.e_c}")
+            _P["e_c"].check(self.e_c)
             ec = float(self.e_c)
         else:
-            _require(
-                _finite(self.gamma0) and 0.0 < self.gamma0 <= 40.0,
-                "model.gamma0",
-                f"must be in (0, 40], got {self.gamma0}",
-            )
+            _P["gamma0"].check(self.gamma0)
             ec = float(self.gamma0) / (4.0 * sqrt_w_integral(self.degradation))
         object.__setattr__(self, "_ec", ec)
-        _require(_finite(self.beta) and 0.0 < self.beta <= 1e3, "model.beta", f"must be in (0, 1000], got {self.beta}")
-        _require(
-            _finite(self.g_delta) and 0.0 <= self.g_delta <= 1e3,
-            "model.g_delta",
-            f"must be in [0, 1000], got {self.g_delta}",
-        )
+        _P["beta"].check(self.beta)
+        _P["g_delta"].check(self.g_delta)
         if self.kinetic == "g_delta" and self.g_delta < G_DELTA_MIN and not allow_unstable_g_delta:
             raise ParameterError(
                 "model.g_delta",
                 f"{self.g_delta:g} is unstable at any time step: must be ≥ {G_DELTA_MIN:g} with kinetic 'g_delta' "
                 "(nearly massless broken nodes diverge; see validation/vanishing_mass.md)",
             )
-        _require(_finite(self.j_min) and 0.0 < self.j_min < 1.0, "model.j_min", f"must be in (0, 1), got {self.j_min}")
+        _P["j_min"].check(self.j_min)
+
+    # pickling: ``physics`` holds functions (lambdas among them) that do not pickle; it is resolved again
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.pop("physics", None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        object.__setattr__(self, "physics", Physics.resolve(self.energy, self.degradation, self.kinetic))
 
     # --- derived quantities -------------------------------------------------
     @property
@@ -165,12 +305,12 @@ class ModelParameters:
 
     @property
     def c_d(self) -> float:
-        return ENERGIES[self.energy].c_d
+        return self.physics.energy.c_d
 
     @property
     def mass_floor(self) -> float:
         """min f over φ ∈ [0, 1]."""
-        return KINETICS[self.kinetic].floor(self.g_delta)
+        return self.physics.kinetic.floor(self.g_delta)
 
     def stability_limits(self, spacing: float, strain: float = 0.0, phi_substeps: int = 1) -> StabilityLimits:
         """Explicit stability limits on Δt for grid spacing Δ = ``spacing`` (ξ).
@@ -180,9 +320,9 @@ class ModelParameters:
         (the diffusion limit applies to Δt/phi_substeps). See ``dynfrac.model.stability``.
         """
         strains = (0.0, float(strain)) if strain else (0.0,)
-        elastic = elastic_limit(self.energy, spacing, strains, self.j_min, beeman_stability_constant())
+        elastic = elastic_limit(self.physics.energy, spacing, strains, self.j_min, beeman_stability_constant())
         diffusion = spacing * spacing / (4.0 * self.chi * self.kappa)
-        light = min(elastic, light_mass_limit(self.energy, spacing, self.mass_floor, strains, self.j_min,
+        light = min(elastic, light_mass_limit(self.physics.energy, spacing, self.mass_floor, strains, self.j_min,
                                               beeman_stability_constant()))
         return StabilityLimits(elastic, diffusion, light, int(phi_substeps))
 
@@ -245,9 +385,10 @@ def _finite(x) -> bool:
         return False
 
 
-def uniaxial_energy_density(energy: str, strain: float, j_min: float = 0.2) -> float:
-    """e(F = diag(1, 1 + strain)): uniaxial strain along y, no lateral strain (units μ)."""
-    return ENERGIES[energy].energy.py_func(1.0, 0.0, 0.0, 1.0 + strain, j_min)
+def uniaxial_energy_density(energy: str | StrainEnergy, strain: float, j_min: float = 0.2) -> float:
+    """e(F = diag(1, 1 + strain)): uniaxial strain along y, no lateral strain (units μ); ``energy``: a name in
+    ``ENERGIES`` or its entry."""
+    return strain_energy(energy).energy.py_func(1.0, 0.0, 0.0, 1.0 + strain, j_min)
 
 
 def delta_y_from_load(params: ModelParameters, height: float, w_over_gamma0: float) -> float:
@@ -255,7 +396,7 @@ def delta_y_from_load(params: ModelParameters, height: float, w_over_gamma0: flo
     from scipy.optimize import brentq
 
     target = w_over_gamma0 * params.Gamma0 / height
-    f = lambda s: uniaxial_energy_density(params.energy, s, params.j_min) - target  # noqa: E731
+    f = lambda s: uniaxial_energy_density(params.physics.energy, s, params.j_min) - target  # noqa: E731
     hi = 1e-3
     while f(hi) < 0.0:
         hi *= 2.0

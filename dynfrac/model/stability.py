@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .energies import ENERGIES
+from .energies import StrainEnergy, strain_energy
 
 #: safety fraction applied to every limit when a given time step is checked
 SAFETY = 0.9
@@ -55,11 +55,12 @@ def auto_fraction(energy: str) -> float:
 PHI_STEP_MAX = 2.5e-3
 
 
-def tangent_modulus(energy: str, F: tuple[float, float, float, float], j_min: float = 0.2,
+def tangent_modulus(energy: str | StrainEnergy, F: tuple[float, float, float, float], j_min: float = 0.2,
                     h: float = 1e-6) -> np.ndarray:
     """C[a, b] = ∂P_a/∂F_b (μ) at F, components ordered (xx, xy, yx, yy); central differences of the
-    energy's own stress function (relative error ~1e-9)."""
-    stress = ENERGIES[energy].stress.py_func
+    energy's own stress function (relative error ~1e-9). ``energy``: a name in ``ENERGIES`` or its entry
+    (here and in the limits below)."""
+    stress = strain_energy(energy).stress.py_func
     C = np.zeros((4, 4))
     for b in range(4):
         Fp, Fm = list(F), list(F)
@@ -127,7 +128,8 @@ def elastic_states(strains) -> list[tuple[float, float, float, float]]:
     return out
 
 
-def elastic_limit(energy: str, spacing: float, strains=(0.0,), j_min: float = 0.2, c_b: float = math.sqrt(3.0)) -> float:
+def elastic_limit(energy: str | StrainEnergy, spacing: float, strains=(0.0,), j_min: float = 0.2,
+                  c_b: float = math.sqrt(3.0)) -> float:
     """C_B/ω_max of intact material, minimised over the states of ``elastic_states(strains)``."""
     best = math.inf
     for F in elastic_states(strains):
@@ -137,7 +139,7 @@ def elastic_limit(energy: str, spacing: float, strains=(0.0,), j_min: float = 0.
     return best
 
 
-def light_mass_limit(energy: str, spacing: float, f_min: float, strains=(0.0,), j_min: float = 0.2,
+def light_mass_limit(energy: str | StrainEnergy, spacing: float, f_min: float, strains=(0.0,), j_min: float = 0.2,
                      c_b: float = math.sqrt(3.0)) -> float:
     """C_B Δ √(f_min/λ_max(K)), K = ¾ (A(e_x) + A(e_y)) the own stiffness of a broken node beside intact
     material, minimised over the states of ``elastic_states(strains)``; 0 for a massless node."""

@@ -135,14 +135,13 @@ def far_field_damage_warning(params, strain: float) -> str | None:
     None when the far field stays intact."""
     import numpy as np
 
-    from .degradation import DEGRADATIONS
     from .parameters import uniaxial_energy_density
 
-    g, dg, w, dw = (float(np.asarray(v)) for v in DEGRADATIONS[params.degradation].fn.py_func(np.float64(1.0)))
+    g, dg, w, dw = (float(np.asarray(v)) for v in params.physics.degradation.fn.py_func(np.float64(1.0)))
     if not dg > 0.0:
         return None
     threshold = -dw * params.ec / dg  # ec: e_c whether given or derived from gamma0
-    e_far = float(uniaxial_energy_density(params.energy, strain, params.j_min))
+    e_far = float(uniaxial_energy_density(params.physics.energy, strain, params.j_min))
     if not e_far > threshold:
         return None
     return (f"model.degradation = {params.degradation!r}: the far-field strain energy e_strain = {e_far:.4g} μ "

@@ -57,6 +57,10 @@ Measurements (``extra_columns``, written to timeseries.csv each tick by
   column is NaN until the window has left the seed end (x_centre + a + 2·crack_width).
 
 Γ_J and Γ_diss are NaN while v is not finite or v ≤ ``min_speed`` (0.02 c_s).
+
+A :class:`dynfrac.setups.base.Setup`: the grid, loading, far field, relaxation skeleton, damping profile and
+end-of-box rule are the base class's; this module adds the seed, the symmetric bands and the measurements
+(``symmetric_about_centre``, ``measures_gamma``, ``extra_columns`` / ``observe``).
 """
 from __future__ import annotations
 
@@ -64,12 +68,11 @@ import numpy as np
 
 from ..diagnostics.jintegral import gamma_from_dissipation, j_integral
 from ..diagnostics.tip import locate_tip
-from ..kernels.common import Boundaries, Grid, State
+from ..kernels.common import Boundaries, State
 from ..kernels.pointwise import energy_on
 from ..kernels.operators import corner_mean, element_F
-from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters, delta_y_from_load, uniaxial_energy_density
-from .relax import RelaxationReport, relax
-from .strip import DampingBands, crack_profile, nodes_for
+from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
+from .base import DampingBands, Setup, crack_profile
 
 #: default J-contour box sides as fractions of H
 BOX_FRACTIONS = (0.3, 0.45, 0.6)
@@ -106,46 +109,27 @@ def box_energy(arrays, params: ModelParameters, spacing: float, centre, box: flo
     return float(h * h * (wy @ (U + T) @ wx))
 
 
-class CenteredSetup:
+class CenteredSetup(Setup):
     """Geometry, loading, initial state and run-time rules of the centred seed crack."""
 
     name = "centered"
+    boundaries = Boundaries(left="mirror", right="mirror")
+    symmetric_about_centre = True
+    measures_gamma = True
+    odd_width = True
     extra_columns = ["x_tip_left", "J_b1", "J_b2", "J_b3", "Jc_b1", "Jc_b2", "Jc_b3", "E_b1", "E_b2", "E_b3",
                      "Gamma_J", "Gamma_diss"]
 
     def __init__(self, params: ModelParameters, height: float, width: float, spacing: float = 0.2, *,
-                 w_over_gamma0: float | None = 2.0, delta_y: float | None = None,
-                 crack_length: float | None = None, crack_width: float = 1.0,
-                 damping: DampingBands | None = None, noise: float = 1e-6, seed: int = 0,
-                 relax_tol: float = 1e-8, relax_max_iter: int = 50,
                  boxes: tuple[float, ...] | None = None, end_margin: float | None = None,
-                 min_speed: float = MIN_SPEED):
-        self.params = params
-        self.grid = Grid(nodes_for(width, spacing, odd=True), nodes_for(height, spacing, odd=True), spacing)
-        self.height = self.grid.height
-        if delta_y is None:
-            delta_y = delta_y_from_load(params, self.height, w_over_gamma0)
-        self.delta_y = float(delta_y)
-        self.strain = 2.0 * self.delta_y / self.height
-        self.W = self.height * uniaxial_energy_density(params.energy, self.strain, params.j_min)
+                 min_speed: float = MIN_SPEED, **common):
+        """``common``: the keywords of :class:`Setup` (w_over_gamma0, delta_y, crack_length, crack_width,
+        damping, noise, seed, relax_tol, relax_max_iter)."""
+        super().__init__(params, height, width, spacing, **common)
         self.x_centre = 0.5 * self.grid.width
-        self.centre_col = (self.grid.nx - 1) // 2
-        self.crack_length = 0.1 * self.grid.width if crack_length is None else float(crack_length)
         if not 0.0 < self.crack_length < self.x_centre:
             raise ValueError(f"centered setup: crack_length (seed half-length) must be in (0, W/2 = "
                              f"{self.x_centre:g}), got {self.crack_length:g}")
-        self.crack_width = float(crack_width)
-        self.treadmill = False
-        d = damping or DampingBands()
-        self.edge_width = float(max(d.left_width, d.right_width))
-        # symmetric edge bands, nothing behind the tip (the J contours must see undamped fields)
-        self.damping_bands = DampingBands(d.eta, self.edge_width, self.edge_width, 0.0, 0.0)
-        self.noise, self.seed = float(noise), int(seed)
-        self.relax_tol, self.relax_max_iter = float(relax_tol), int(relax_max_iter)
-        self.boundaries = Boundaries(left="mirror", right="mirror")
-        self.relax_boundaries = Boundaries(left="mirror", right="mirror")
-        self.y = (np.arange(self.grid.ny) - (self.grid.ny - 1) // 2) * spacing
-        self.y0 = float(self.y[0])
         bmax = self.height - 4.0 * spacing
         fr = BOX_FRACTIONS if boxes is None else None
         b = [f * self.height for f in fr] if fr is not None else [float(x) for x in boxes]
@@ -154,18 +138,33 @@ class CenteredSetup:
         self.boxes = tuple(float(min(x, bmax)) for x in b)
         self.end_margin = self.edge_width + 2.0 if end_margin is None else float(end_margin)
         self.diss_window = 0.5 * max(self.boxes)
-        self.seed_end = self.x_centre + self.crack_length + 2.0 * self.crack_width
         self.min_speed = float(min_speed)
 
-    # -- coordinates -------------------------------------------------------
-    def x_of(self, x0: float = 0.0) -> np.ndarray:
-        return x0 + np.arange(self.grid.nx) * self.grid.spacing
+    # -- hooks ----------------------------------------------------------------
+    def default_crack_length(self) -> float:
+        """A tenth of the width: the seed spans x_centre ± 0.1 W."""
+        return 0.1 * self.grid.width
 
     @property
-    def w_over_gamma0(self) -> float:
-        return self.W / self.params.Gamma0
+    def seed_tip_x(self) -> float:
+        return self.x_centre + self.crack_length
 
-    # -- initial state -------------------------------------------------------
+    @property
+    def crack_anchor(self) -> tuple[int, int]:
+        """The seed's centre node (centre row, centre column)."""
+        return ((self.grid.ny - 1) // 2, int(self.centre_col))
+
+    @property
+    def edge_width(self) -> float:
+        """ξ: width of each of the two symmetric edge damping bands."""
+        return self.damping_bands.left_width
+
+    def make_damping(self, bands: DampingBands) -> DampingBands:
+        """Symmetric edge bands of width max(left, right), nothing behind the tip (the J contours must see
+        undamped fields), so ``damping_profile`` ignores ``x_tip``."""
+        w = float(max(bands.left_width, bands.right_width))
+        return DampingBands(bands.eta, w, w, 0.0, 0.0)
+
     def initial_phi(self) -> np.ndarray:
         """φ of the seed: the strip's tanh profile of the distance to the segment |x − x_c| ≤ a, y = 0."""
         x = ((np.arange(self.grid.nx) - self.centre_col) * self.grid.spacing)[None, :]  # exactly mirror-symmetric
@@ -173,53 +172,11 @@ class CenteredSetup:
         dx = np.maximum(np.abs(x) - self.crack_length, 0.0)
         return crack_profile(np.sqrt(dx * dx + y * y), self.crack_width)
 
-    def far_field(self) -> dict[str, np.ndarray]:
-        """The intact, uniformly strained column at rest (u_x = 0, u_y = 2δ_y y/H)."""
-        ny = self.grid.ny
-        return {"phi": np.ones(ny), "ux": np.zeros(ny), "uy": self.strain * self.y,
-                "vx": np.zeros(ny), "vy": np.zeros(ny), "ax": np.zeros(ny), "ay": np.zeros(ny)}
-
-    def params_stress_scale(self) -> float:
-        """|P_yy| of the far-field uniaxial state (μ)."""
-        from ..model import ENERGIES
-
-        return ENERGIES[self.params.energy].stress.py_func(1.0, 0.0, 0.0, 1.0 + self.strain, self.params.j_min)[3]
-
-    def initial_state(self, dtype=np.float64, log=None) -> tuple[State, RelaxationReport]:
-        """Relaxed initial state (float64 Newton solve with mirror columns, then cast) plus the noise."""
-        g = self.grid
-        phi = self.initial_phi()
-        ux = np.zeros(g.shape)
-        uy = np.repeat((self.strain * self.y)[:, None], g.nx, axis=1)
-        report = relax(self.params, g, phi, ux, uy, self.relax_boundaries, tol=self.relax_tol,
-                       max_iter=self.relax_max_iter, stress_scale=float(abs(self.params_stress_scale())), log=log)
-        if self.noise > 0:
-            rng = np.random.default_rng(self.seed)
-            ux[1:-1, 1:-1] += self.noise * rng.standard_normal((g.ny - 2, g.nx - 2))
-            uy[1:-1, 1:-1] += self.noise * rng.standard_normal((g.ny - 2, g.nx - 2))
-            for a in (ux, uy):  # keep the mirror columns exact
-                a[1:-1, 0] = a[1:-1, 1]
-                a[1:-1, -1] = a[1:-1, -2]
-        s = State.zeros(g, dtype)
-        s.phi[...] = phi
-        s.ux[...] = ux
-        s.uy[...] = uy
-        s.extra["x0"] = 0.0
-        return s, report
-
-    # -- run-time rules ------------------------------------------------------
-    def damping_profile(self, x0: float, x_tip: float | None) -> np.ndarray:
-        """η(x): the two edge bands only (``x_tip`` is ignored)."""
-        return self.damping_bands.profile(self.x_of(x0), None)
-
-    def treadmill_shift(self, state: State, x_tip: float, t: float | None = None) -> int:
-        return 0
-
-    def crack_at_end(self, state: State, x_tip: float, margin: float | None = None) -> bool:
-        """True when the right tip is within ``margin`` (default ``end_margin``) ξ of the right edge."""
-        m = self.end_margin if margin is None else float(margin)
-        x0 = state.extra.get("x0", 0.0)
-        return bool(np.isfinite(x_tip) and x_tip > x0 + self.grid.width - m)
+    def fix_noisy_columns(self, ux: np.ndarray, uy: np.ndarray) -> None:
+        """Keep the mirror columns exact after the noise."""
+        for a in (ux, uy):
+            a[1:-1, 0] = a[1:-1, 1]
+            a[1:-1, -1] = a[1:-1, -2]
 
     # -- measurements --------------------------------------------------------
     def left_tip(self, phi: np.ndarray, x0: float = 0.0) -> float:
@@ -274,11 +231,8 @@ class CenteredSetup:
                                                            region=region, x0=x0, y0=self.y0)
         return out
 
-    def describe(self) -> dict:
-        return {"kind": "centered", "nx": self.grid.nx, "ny": self.grid.ny, "spacing": self.grid.spacing,
-                "height": self.height, "width": self.grid.width, "delta_y": self.delta_y, "strain": self.strain,
-                "W_over_Gamma0": self.w_over_gamma0, "crack_length": self.crack_length,
-                "x_centre": self.x_centre, "treadmill": False, "boxes": list(self.boxes),
+    def describe_extra(self) -> dict:
+        return {"x_centre": self.x_centre, "treadmill": False, "boxes": list(self.boxes),
                 "edge_damping_width": self.edge_width, "end_margin": self.end_margin,
                 "min_speed": self.min_speed, "diss_window": self.diss_window, "seed_end": self.seed_end,
                 "extra_columns": list(self.extra_columns)}

@@ -57,7 +57,7 @@ import scipy.sparse.linalg as spla
 from ..kernels.common import MIRROR, Boundaries, Grid
 from ..kernels.pointwise import pointwise_module, stress_on
 from ..kernels.operators import corner_mean, divergence, element_F
-from ..model import DEGRADATIONS, ENERGIES, ModelParameters
+from ..model import ModelParameters
 
 #: "auto" uses SuperLU up to this many unknowns (2 per interior node), the AMG-preconditioned Krylov solver
 #: above: the measured crossover for the neo-Hookean energy (10 Newton steps, 4 factorisations), …
@@ -168,9 +168,9 @@ class ForceBalance:
         """``fused``: evaluate r with one compiled pass (same bits as the NumPy reference, ~4× faster
         on large grids, but compiled once per process — worth it only where r is evaluated often)."""
         self.params, self.grid, self.bcs = params, grid, boundaries
-        g = DEGRADATIONS[params.degradation].fn.py_func(np.asarray(phi, dtype=np.float64))[0]
+        g = params.physics.degradation.fn.py_func(np.asarray(phi, dtype=np.float64))[0]
         self.g_e = corner_mean(g)
-        self.energy = ENERGIES[params.energy]
+        self.energy = params.physics.energy
         self.ni = (grid.ny - 2, grid.nx - 2)
         self._pattern = None
         self.fused = bool(fused)
