@@ -14,7 +14,7 @@ import numpy as np
 from numba import prange
 
 from .common import MIRROR
-from .stencil import beeman_u, corner_F, phi_euler, phi_rate, released_local
+from .stencil import beeman_u, beeman_v, column_rule, corner_F, phi_euler, phi_rate, released_local
 
 #: bound in the generated module (``dynfrac.kernels.cache.kernel_module``)
 energy_fn = stress_fn = degr_fn = kin_fn = None
@@ -125,19 +125,11 @@ def _complete_v(vpx, vpy, r, s, ql, qu, gl, gu, sif, wx, rw, wy, rwy, left, righ
         fi = s[sif, i]
         wx[rw, i] = vpx[r, i] + _div(s, ql, qu, gl, gu, i) * fi
         wy[rwy, i] = vpy[r, i] + _div(s, ql + 2, qu + 2, gl, gu, i) * fi
-    if left == MIRROR:
-        wx[rw, 0] = wx[rw, 1]
-        wy[rwy, 0] = wy[rwy, 1]
-    else:
-        wx[rw, 0] = vpx[r, 0]
-        wy[rwy, 0] = vpy[r, 0]
-    k = nx - 1
-    if right == MIRROR:
-        wx[rw, k] = wx[rw, k - 1]
-        wy[rwy, k] = wy[rwy, k - 1]
-    else:
-        wx[rw, k] = vpx[r, k]
-        wy[rwy, k] = vpy[r, k]
+    lm, rm, k = left == MIRROR, right == MIRROR, nx - 1
+    wx[rw, 0] = column_rule(lm, wx[rw, 1], vpx[r, 0])
+    wy[rwy, 0] = column_rule(lm, wy[rwy, 1], vpy[r, 0])
+    wx[rw, k] = column_rule(rm, wx[rw, k - 1], vpx[r, k])
+    wy[rwy, k] = column_rule(rm, wy[rwy, k - 1], vpy[r, k])
 
 
 @numba.njit(**_HELP)
@@ -197,8 +189,8 @@ def _phi_row(phi0, r, sc, el, eu, vs, rv, dst, rd, sgl, sg2, sif2, srf, sge, lef
         # last iteration's (element 0, whose upper-left node is a boundary node, is redone below)
         sc[sge, i - 1] = ginv * (sc[sgl, i - 1] + sc[sgl, i] + gprev + g)
         gprev = g
-    dst[rd, 0] = dst[rd, 1] if left == MIRROR else phi0[r, 0]
-    dst[rd, nx - 1] = dst[rd, nx - 2] if right == MIRROR else phi0[r, nx - 1]
+    dst[rd, 0] = column_rule(left == MIRROR, dst[rd, 1], phi0[r, 0])
+    dst[rd, nx - 1] = column_rule(right == MIRROR, dst[rd, nx - 2], phi0[r, nx - 1])
     for i in (0, nx - 1):
         g, dg, w, dw = degr_fn(np.float64(dst[rd, i]))
         sc[sg2, i] = g
@@ -264,36 +256,18 @@ def _first_force(sc, ql, qu, gl, gu, sif2, srf, vs, rv, ux0, uy0, ax, ay, ux1, u
         apy = np.float64(ay[j, i])
         ux1[j, i] = beeman_u(np.float64(ux0[j, i]), vx, anx, apx, dt, dt6)
         uy1[j, i] = beeman_u(np.float64(uy0[j, i]), vy, any_, apy, dt, dt6)
-        vx1[j, i] = vx + (5.0 * tx + 8.0 * anx - apx) * dt12
-        vy1[j, i] = vy + (5.0 * ty + 8.0 * any_ - apy) * dt12
+        vx1[j, i] = beeman_v(vx, tx, anx, apx, dt12)  # ã's ∇·P(u_{c+1}) part: next sweep's _complete_v
+        vy1[j, i] = beeman_v(vy, ty, any_, apy, dt12)
         ax[j, i] = anx
         ay[j, i] = any_
-    k = nx - 1
     cx, cy = _VX + rv, _VY + rv
-    if left == MIRROR:
-        ux1[j, 0] = ux1[j, 1]
-        uy1[j, 0] = uy1[j, 1]
-        vx1[j, 0] = vx1[j, 1]
-        vy1[j, 0] = vy1[j, 1]
-        ax[j, 0] = ax[j, 1]
-        ay[j, 0] = ay[j, 1]
-    else:
-        ux1[j, 0] = ux0[j, 0]
-        uy1[j, 0] = uy0[j, 0]
-        vx1[j, 0] = vs[cx, 0]
-        vy1[j, 0] = vs[cy, 0]
-    if right == MIRROR:
-        ux1[j, k] = ux1[j, k - 1]
-        uy1[j, k] = uy1[j, k - 1]
-        vx1[j, k] = vx1[j, k - 1]
-        vy1[j, k] = vy1[j, k - 1]
-        ax[j, k] = ax[j, k - 1]
-        ay[j, k] = ay[j, k - 1]
-    else:
-        ux1[j, k] = ux0[j, k]
-        uy1[j, k] = uy0[j, k]
-        vx1[j, k] = vs[cx, k]
-        vy1[j, k] = vs[cy, k]
+    for c, n, m in ((0, 1, left == MIRROR), (nx - 1, nx - 2, right == MIRROR)):  # column c, its neighbour n
+        ux1[j, c] = column_rule(m, ux1[j, n], ux0[j, c])
+        uy1[j, c] = column_rule(m, uy1[j, n], uy0[j, c])
+        vx1[j, c] = column_rule(m, vx1[j, n], vs[cx, c])
+        vy1[j, c] = column_rule(m, vy1[j, n], vs[cy, c])
+        ax[j, c] = column_rule(m, ax[j, n], ax[j, c])
+        ay[j, c] = column_rule(m, ay[j, n], ay[j, c])
 
 
 @numba.njit(**_HELP)
@@ -478,5 +452,5 @@ def _phi_substep(src, dst, be, bvx, bvy, cst, chidt):
             vx = np.float64(bvx[lr - 1, i])
             vy = np.float64(bvy[lr - 1, i])
             dst[lr, i] = phi_euler(p, chidt, phi_rate(kappa, lap, dg0, be[lr - 1, i], dw0, e_c, df0, vx * vx + vy * vy))
-        dst[lr, 0] = dst[lr, 1] if left == MIRROR else src[lr, 0]
-        dst[lr, nx - 1] = dst[lr, nx - 2] if right == MIRROR else src[lr, nx - 1]
+        dst[lr, 0] = column_rule(left == MIRROR, dst[lr, 1], src[lr, 0])
+        dst[lr, nx - 1] = column_rule(right == MIRROR, dst[lr, nx - 2], src[lr, nx - 1])

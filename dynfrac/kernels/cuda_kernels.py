@@ -13,7 +13,7 @@ import numba
 from numba import cuda  # module global: the simulator swaps it inside kernels
 
 from .common import PHI_BAND_TOL
-from .stencil import beeman_u, corner_F, phi_euler, phi_rate, released_local
+from .stencil import beeman_u, beeman_v, corner_F, phi_euler, phi_rate, released_local
 
 BIND_AS_IS = True  # the model functions themselves (numba-cuda compiles them for the device)
 #: bound in the generated module (``dynfrac.kernels.cache.kernel_module``)
@@ -62,6 +62,7 @@ def pass1(s0, s1, acc, eta, cst, part, band, sub):
     chidt = chi * dt
     hk = 0.5 * kappa / h2
     dt6 = dt * dt / 6.0
+    dt12 = dt / 12.0
 
     sP0 = cuda.shared.array((H4, W4), f64)
     sUx = cuda.shared.array((H4, W4), f64)
@@ -197,8 +198,8 @@ def pass1(s0, s1, acc, eta, cst, part, band, sub):
         uy1 = store(beeman_u(sUy[ty + 2, tx + 2], vy, any_, apy, dt, dt6))
         # v_{n+1} = v_n + (5 ã + 8 a_n − a_{n−1}) Δt/12, ã = ∇·P_{n+1}/f1 + (a_n − ∇·P_n/f1);
         # pass 2 adds the ∇·P_{n+1} term
-        vx1 = store(vx + (5.0 * (anx - fx / f1) + 8.0 * anx - apx) * dt / 12.0)
-        vy1 = store(vy + (5.0 * (any_ - fy / f1) + 8.0 * any_ - apy) * dt / 12.0)
+        vx1 = store(beeman_v(vx, anx - fx / f1, anx, apx, dt12))
+        vy1 = store(beeman_v(vy, any_ - fy / f1, any_, apy, dt12))
         ph = store(p1)
         s1[0, j, i] = ph
         s1[1, j, i] = ux1

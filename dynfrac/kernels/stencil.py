@@ -50,3 +50,18 @@ def released_local(g0, g1, w0, w1, f0, f1_inv, f1, e_node, e_c, v2):
 def beeman_u(u, v, a_new, a_old, dt, dt6):
     """u_{n+1} = u_n + v_n Δt + (4a_n − a_{n−1}) Δt²/6 (``dt6`` = Δt²/6), Eq. (A.12)."""
     return u + v * dt + (4.0 * a_new - a_old) * dt6
+
+
+@numba.njit(**_POINT)
+def beeman_v(v, a_tilde, a_new, a_old, dt12):
+    """v_{n+1} = v_n + (5ã + 8a_n − a_{n−1}) Δt/12 (``dt12`` = Δt/12), Eq. (A.13), ã the second acceleration;
+    where a backend splits the sum (the cpu sweep, the cuda passes) ``a_tilde`` is the part of ã known when
+    this is evaluated and the rest is added as 5Δt/12 · (∇·P_{n+1})/f by the completion."""
+    return v + (5.0 * a_tilde + 8.0 * a_new - a_old) * dt12
+
+
+@numba.njit(**_POINT)
+def column_rule(mirror, interior, held):
+    """A left/right boundary column's value after an update: its interior neighbour's (``mirror``: ∂x = 0)
+    or its value before the update (fixed)."""
+    return interior if mirror else held
