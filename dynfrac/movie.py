@@ -48,7 +48,7 @@ def _far_field(cfg, params) -> float | None:
     try:
         from .model.parameters import uniaxial_energy_density
 
-        return float(uniaxial_energy_density(params.energy, cfg.far_field_strain(), params.j_min))
+        return float(uniaxial_energy_density(params.physics.energy, cfg.far_field_strain(), params.j_min))
     except Exception:  # noqa: BLE001 - the scale then comes from the data alone
         return None
 

@@ -10,6 +10,10 @@
                        (paper Figs. 7c–f, 8b–f)
   energy.png           the energy budget as changes since t = 0: ΔT, ΔU, dissipated, damped, treadmill,
                        and their sum (which closes when nothing else enters)
+
+``dynfrac.analysis.analyze_run`` draws its own figures with ``tip_path_figure``, ``eps_yy_figure``,
+``energy_totals_figure`` (energy_totals.png: the totals T, U, dissipated, E_total, beside the run's energy.png) and
+``gamma_v_figure``. Every figure is saved by ``_save``.
 """
 from __future__ import annotations
 
@@ -33,9 +37,8 @@ def node_strain_energy(ux, uy, params, spacing):
     """e_strain/μ at nodes: mean of the (up to four) surrounding elements (edges use the available ones)."""
     from .kernels.pointwise import energy_on
     from .kernels.operators import element_F
-    from .model import ENERGIES
 
-    E = energy_on(ENERGIES[params.energy], element_F(ux, uy, spacing), params.j_min)
+    E = energy_on(params.physics.energy, element_F(ux, uy, spacing), params.j_min)
     pad = np.pad(E, 1, mode="edge")
     return 0.25 * (pad[:-1, :-1] + pad[:-1, 1:] + pad[1:, :-1] + pad[1:, 1:])
 
@@ -235,12 +238,120 @@ def energy_figure(ts: dict, out: Path, title: str = "") -> None:
     _save(fig, out)
 
 
-def _save(fig, path: Path) -> None:
+# ------------------------------------------------------------------ the figures of dynfrac.analysis.analyze_run
+def tip_path_figure(ts, path_info, out: Path, title=""):
+    """y_tip(x_tip) with λ, A and the onset of ``path_info`` (``diagnostics.oscillation.path_measurements``)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    x, y = np.asarray(ts["x_tip"], float), np.asarray(ts["y_tip"], float)
+    ax.plot(x, y, "k-", lw=1.0, label="tip path")
+    txt = "not oscillating"
+    if path_info.get("oscillating"):
+        txt = (f"λ = {path_info['wavelength']:.3g} ξ, A = {path_info['amplitude']:.3g} ξ, "
+               f"onset x = {path_info['onset_x']:.4g} ξ, $v_c$ = {path_info['v_c']:.3g} $c_s$")
+        ax.axvline(path_info["onset_x"], color="r", ls="--", lw=0.8, label="onset")
+        ax.axhspan(-path_info["amplitude"], path_info["amplitude"], color="r", alpha=0.08, label="±A")
+    ax.set_title(f"{title}\n{txt}", fontsize=9)
+    ax.set_xlabel("$x_{tip}/\\xi$")
+    ax.set_ylabel("$y_{tip}/\\xi$")
+    ax.legend(loc="best", fontsize=8)
+    _save(fig, out)
+
+
+def eps_yy_figure(eps, v, out: Path, title=""):
+    """ε_yy(x, y = 0) on the crack line: the whole profile, and a zoom on the 0–20ξ ahead of the tip whose
+    scale is set by the data there (so the dip ahead of an ℓ = 0 crack at v > 0.73 c_s shows)."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    d, e = np.asarray(eps["x_minus_tip"], float), np.asarray(eps["eps_yy"], float)
+    ahead = (d >= 0.0) & (d <= 20.0) & np.isfinite(e)
+    for ax, zoom in zip(axes, (False, True)):
+        ax.plot(d, e, "k.-", lw=1.0, ms=3)
+        ax.axhline(0.0, color="gray", lw=0.6)
+        if np.isfinite(eps.get("far_field_strain", np.nan)):
+            ax.axhline(eps["far_field_strain"], color="b", ls=":", lw=0.8, label="grip strain $2\\delta_y/H$")
+        if np.isfinite(eps.get("x_min", np.nan)):
+            ax.plot([eps["x_min"]], [eps["min"]], "ro", ms=5, label=f"min at {eps['x_min']:.2f} ξ")
+        ax.set_xlabel("$(x - x_{tip})/\\xi$")
+        ax.set_ylabel("$\\epsilon_{yy}(x, y=0)$")
+        if zoom and ahead.any():
+            lo, hi = float(np.min(e[ahead])), float(np.max(e[ahead]))
+            pad = 0.1 * max(hi - lo, 1e-6)
+            ax.set_xlim(0.0, 20.0)
+            ax.set_ylim(min(lo, 0.0) - pad, hi + pad)
+            ax.set_title("zoom: the 20ξ ahead of the tip", fontsize=9)
+        else:
+            ax.set_title(f"{title}\nv = {v:.3g} $c_s$", fontsize=9)
+        ax.legend(loc="best", fontsize=8)
+    _save(fig, out)
+
+
+def energy_totals_figure(ts, out: Path, title=""):
+    """T, U, dissipated and their sum E_total against t (the totals, not the changes of ``energy_figure``)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    t = np.asarray(ts["t"], float)
+    for c, lab in (("T", "T (kinetic)"), ("U", "U (potential)"), ("dissipated", "dissipated $\\int 2D\\,dt$"),
+                   ("E_total", "T + U + dissipated")):
+        if c in ts:
+            ax.plot(t, np.asarray(ts[c], float), lw=1.0, label=lab)
+    ax.set_xlabel("$t\\,c_s/\\xi$")
+    ax.set_ylabel("energy / $\\mu\\xi^2$")
+    ax.set_title(title, fontsize=9)
+    ax.legend(loc="best", fontsize=8)
+    _save(fig, out)
+
+
+def gamma_v_figure(ts, gamma, out: Path, title=""):
+    """Γ/Γ0 against v/c_s: every settled row (dots) and the speed-bin means (lines); ``gamma``:
+    ``diagnostics.gamma.gamma_measurements`` of ``ts``."""
+    from .diagnostics.gamma import SKIP_DISTANCE, gamma_from_timeseries
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    G0 = gamma["Gamma0"]
+    gs = gamma_from_timeseries(ts, G0)
+    x = np.asarray(ts["x_tip"], float)
+    ok = np.isfinite(x) & (x - x[0] >= SKIP_DISTANCE)
+    b = gamma["bins"]
+    for key, vk, bv, mk, col, lab in (
+            ("Gamma_J", "v", "v", "o-", "C0", "$\\mathcal{J}/v$ (box $b_2$)"),
+            ("Gamma_Jc2", "v_c", "v_c", "^-", "C2", "$(\\mathcal{J} - dE_{box}/dt)/v$ (box $b_2$)"),
+            ("Gamma_diss", "v_c", "v_c", "s-", "C1", "$\\Gamma_0 + \\chi^{-1} v\\int(\\partial_x\\phi)^2$"),
+            ("Gamma_E", "v_c", "v_c", "d-", "C3", "energy consumed per unit growth")):
+        ax.plot(gs[vk][ok], gs[key][ok] / G0, ".", ms=2, alpha=0.35, color=col)
+        bkey = {"Gamma_J": "Gamma_J_over_Gamma0", "Gamma_Jc2": "Gamma_Jc_over_Gamma0",
+                "Gamma_diss": "Gamma_diss_over_Gamma0", "Gamma_E": "Gamma_E_over_Gamma0"}[key]
+        ax.plot(b[bv], b[bkey], mk, color=col, label=lab, ms=4)
+    ax.axhline(1.0, color="gray", lw=0.6)
+    vals = np.concatenate([np.asarray(b[k], float) for k in
+                           ("Gamma_J_over_Gamma0", "Gamma_Jc_over_Gamma0", "Gamma_diss_over_Gamma0",
+                            "Gamma_E_over_Gamma0")])
+    vals = vals[np.isfinite(vals)]
+    if vals.size:
+        ax.set_ylim(min(0.9, vals.min() - 0.05), max(1.2, vals.max() + 0.05))
+    ax.set_xlabel("$v/c_s$")
+    ax.set_ylabel("$\\Gamma(v)/\\Gamma_0$")
+    ax.set_xlim(0, 1)
+    ax.set_title(title, fontsize=9)
+    ax.legend(loc="best", fontsize=8)
+    _save(fig, out)
+
+
+def _save(fig, path, dpi: float = 110, *, software_stamp: bool = False) -> Path:
+    """tight_layout, save ``fig`` as ``path`` (creating its folder) at ``dpi``, close it; returns the path.
+
+    The PNG carries no "Software" (matplotlib version) stamp, so its bytes do not depend on the installed
+    matplotlib, unless ``software_stamp`` (matplotlib's default, which the study figures keep).
+    """
     import matplotlib.pyplot as plt
 
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=110, metadata={"Software": None})
+    fig.savefig(path, dpi=dpi, metadata=None if software_stamp else {"Software": None})
     plt.close(fig)
+    return path
 
 
 def run_figures(run_dir) -> list[Path]:

@@ -48,7 +48,6 @@ from .io.rundir import RunDirRefused
 from .kernels import Clock, check_backend, make_stepper
 from .diagnostics.budget import damping_power
 from .kernels.operators import discrete_energies
-from .model import ENERGIES
 from .setups import build_setup
 from .setups.relax import check_converged
 from .setups.kick import Kick
@@ -251,7 +250,7 @@ class Simulation:
         # the crack's own front (damage not connected to it is an event), with the jump guard
         prev = {"t": ex["tip_t"][-1], "x": ex["x_tip"], "y": ex["y_tip"]} if ex.get("tip_t") else None
         tip, new_events = track_tip(state.phi, h, ex["x0"], self.setup.y0, t, prev, ex.setdefault("events", []),
-                                    anchor=self.setup.crack_anchor, c_max=ENERGIES[self.params.energy].c_d)
+                                    anchor=self.setup.crack_anchor, c_max=self.params.c_d)
         for ev in new_events:
             self.log(format_event(ev))
         tt = ex["tip_t"] + [t]

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from dynfrac.analysis import analyze_run, gamma_measurements, json_safe
+from dynfrac.analysis import analyze_run, json_safe
+from dynfrac.diagnostics.gamma import gamma_from_timeseries, gamma_measurements
 from dynfrac.diagnostics.oscillation import analyze_path
 from dynfrac.io import (
     RunDirectory,
@@ -51,7 +52,10 @@ def strip_run(tmp_path_factory):
 def test_analyze_strip_run(strip_run):
     out = strip_run
     before = json.loads((out / "summary.json").read_text())
+    (out / "figures").mkdir(exist_ok=True)
+    (out / "figures" / "energy.png").write_bytes(b"the run's budget figure")  # (this run draws none)
     summary = analyze_run(out)
+    assert (out / "figures" / "energy.png").read_bytes() == b"the run's budget figure"  # not overwritten
     an = summary["analysis"]
     assert KEYS <= set(an)
     on_disk = json.loads((out / "summary.json").read_text())
@@ -60,7 +64,7 @@ def test_analyze_strip_run(strip_run):
     for k, v in before.items():  # the run's own keys are kept
         if k != "analysis":
             assert on_disk[k] == v or (isinstance(v, float) and math.isnan(v) and math.isnan(on_disk[k])), k
-    for name in ("tip_path.png", "energy.png", "eps_yy.png"):
+    for name in ("tip_path.png", "energy_totals.png", "eps_yy.png"):
         assert name in an["figures"] and (out / "figures" / name).stat().st_size > 1000
     ts = read_timeseries(out / "timeseries.csv")
     assert an["rows"] == len(ts["step"]) == 16
@@ -182,8 +186,6 @@ def test_gamma_of_centred_columns(tmp_path):
     into box k is 𝒥_k = vΓ + 2 c_k t; the run's own speed lags (v_row = v(t − ½)) and 𝒥_k is written with
     it. The analysis must undo both and recover Γ(v) exactly (up to the one-sided windows at the ends).
     """
-    from dynfrac.analysis import gamma_series
-
     doc = {"grid": {"height": 10.0, "width": 40.0}, "setup": {"kind": "centered"},
            "model": {"energy": "linear", "degradation": "kkl", "e_c": 0.1}}
     G0 = config_from_dict(doc).model_params().Gamma0
@@ -213,7 +215,7 @@ def test_gamma_of_centred_columns(tmp_path):
     rows["Gamma_diss"] = np.where(v_row > 0.02, G0 + (gd_true - G0) * v_row / vt, np.nan)
     out = _synthetic_run(tmp_path, doc, rows)
     ts = read_timeseries(out / "timeseries.csv")
-    gs = gamma_series(ts, G0)
+    gs = gamma_from_timeseries(ts, G0)
     inner = (t >= 0.5) & (t <= t[-1] - 0.5)
     assert np.allclose(gs["v_c"][inner], vt[inner], rtol=1e-9)
     for k in (1, 2):
@@ -286,14 +288,12 @@ def test_eps_yy_ahead_of_a_fast_linear_crack_dips_below_the_grip_strain(tmp_path
 
 
 def test_path_measurements_give_the_speed_at_the_split_point():
-    from dynfrac.analysis import path_measurements
+    from dynfrac.diagnostics.oscillation import SPLIT_LEAD, path_measurements
 
     t = np.linspace(0.0, 100.0, 1001)
     v_true = 0.5 + 0.004 * t  # accelerating: v = 0.5 … 0.9
     x = 10.0 + 0.5 * t + 0.002 * t**2
     ts = {"t": t, "x_tip": x, "y_tip": np.zeros_like(t), "v": v_true}
-    from dynfrac.analysis import SPLIT_LEAD
-
     t_s = 60.0
     x_s = 10.0 + 0.5 * t_s + 0.002 * t_s**2
     _, d = path_measurements(ts, split_x=x_s)

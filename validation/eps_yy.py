@@ -10,7 +10,7 @@ Here, at CPU size: the treadmill strip (setup.kind = "strip"), linear energy (�
 (g = φ⁴, w = 1 − φ), e_c = 0.1, β = 0.28, H = 40ξ, W = 80ξ, Δ = 0.2ξ, 𝒲/Γ0 = 1.6 (the crack accelerates
 through 0.87 c_s). Field snapshots every 1 ξ/c_s; every snapshot whose tip speed (centred 1 ξ/c_s
 least-squares slope of x_tip(t)) lies within ±0.02 c_s of 0.87 c_s is measured with
-``dynfrac.analysis.snapshot_measurements`` (ε_yy from ``diagnostics.fields.eps_yy_ahead``, element
+``dynfrac.diagnostics.fields.snapshot_measurements`` (ε_yy from ``diagnostics.fields.eps_yy_ahead``, element
 centres, mean of the two element rows around y = 0) and the profiles, interpolated onto a common
 x − x_tip grid, are averaged. The LEFM reference is the steady K-field (``diagnostics.lefm.steady_mode_i``)
 with G = 0.9Γ0 (the modified set's Γ(0.87c_s) measured with the J-integral in validation/gamma_v.md) plus
@@ -92,7 +92,7 @@ def measure(out: Path, v_target=V_TARGET, v_tol=V_TOL, intact_ahead=0.99):
     x_tip + 3ξ ≤ x ≤ x_tip + H/2 + 2ξ, all y; the tip's own process zone reaches ~2ξ ahead) are left out and listed in ``skipped``: the strip's original
     right edge keeps a damaged spot on y = 0 that the tip later runs into (see eps_yy.md).
     """
-    from dynfrac.analysis import snapshot_measurements
+    from dynfrac.diagnostics.fields import snapshot_measurements
     from dynfrac.diagnostics.gamma import tip_speed
     from dynfrac.io import RunDirectory, open_fields, read_timeseries
     from dynfrac.setups import build_setup

@@ -133,7 +133,7 @@ def _plt():
 
 def figure_slow(results: dict, path: Path):
     """(a)/(b): Γ/Γ0 of the slow cracks, all three boxes (corrected), the paper's 𝒥/v and Γ_diss."""
-    from dynfrac.analysis import SKIP_DISTANCE, gamma_series
+    from dynfrac.diagnostics.gamma import SKIP_DISTANCE, gamma_from_timeseries
 
     plt = _plt()
     n = len(results)
@@ -143,7 +143,7 @@ def figure_slow(results: dict, path: Path):
     for ax, (name, r) in zip(axes, results.items()):
         ts = r["timeseries"]
         G0 = r["summary"]["analysis"]["gamma"]["Gamma0"]
-        gs = gamma_series(ts, G0)
+        gs = gamma_from_timeseries(ts, G0)
         x = np.asarray(ts["x_tip"], float)
         ok = x - x[0] >= SKIP_DISTANCE
         box = r["summary"]["setup"]["boxes"]
@@ -234,7 +234,7 @@ def main(argv=None) -> int:
             results[grp][name] = r
             an = r["summary"]["analysis"]
             if "diss_window" not in r["summary"]["setup"]:  # a run of the older Γ_diss column: re-window it
-                from dynfrac.analysis import gamma_measurements
+                from dynfrac.diagnostics.gamma import gamma_measurements
 
                 r["timeseries"] = windowed_gamma_diss(r)
                 g_post = gamma_measurements(r["timeseries"], an["gamma"]["Gamma0"])

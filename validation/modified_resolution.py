@@ -26,7 +26,6 @@ from gamma_v import RUNS, case_doc, run_case  # noqa: E402
 
 def wake(run_dir: Path, params, spacing: float, behind: float) -> dict:
     from dynfrac.io import load_latest_checkpoint
-    from dynfrac.model import DEGRADATIONS
 
     ck = load_latest_checkpoint(run_dir / "checkpoints")
     s = ck.state
@@ -34,7 +33,7 @@ def wake(run_dir: Path, params, spacing: float, behind: float) -> dict:
     x_tip = float(s.extra["x_tip"])
     i = int(round((x_tip - behind - x0) / spacing))
     phi = s.phi[:, i].astype(np.float64)
-    w = DEGRADATIONS[params.degradation].fn.py_func(phi)[2]
+    w = params.physics.degradation.fn.py_func(phi)[2]
     e = 0.5 * params.kappa * float(np.sum(np.diff(phi) ** 2)) / spacing + float(np.sum(w)) * params.ec * spacing
     return {"behind": behind, "phi_min": float(phi.min()), "energy_over_Gamma0": e / params.Gamma0}
 

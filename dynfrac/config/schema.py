@@ -19,6 +19,7 @@ from collections.abc import Mapping
 
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
 
+from ..setups import SETUP_KINDS, setup_class
 from .canonical import _canonical, config_hash, config_to_toml
 from .errors import ConfigError, _key_text
 from .messages import _from_validation_error
@@ -125,29 +126,24 @@ class Config(BaseModel):
 
         s = self.setup
         W, H = g.width, g.height
-        if s.kind == "strip":
-            if s.crack_length is None:
-                s._set("crack_length", 0.5 * W)
-            elif not s.crack_length < W:
-                raise ConfigError(
-                    "setup.crack_length", f"must be > 0 and < grid.width ({W!r}) for the strip, got {s.crack_length!r}"
-                )
-            if s.treadmill is None:
-                s._set("treadmill", True)
-        else:
-            if s.crack_length is None:
-                s._set("crack_length", 0.1 * W)
-            elif not s.crack_length < 0.5 * W:
-                raise ConfigError(
-                    "setup.crack_length",
-                    f"must be > 0 and < grid.width/2 ({0.5 * W!r}) for the centered seed, got {s.crack_length!r}",
-                )
-            if s.treadmill is None:
-                s._set("treadmill", False)
-            elif s.treadmill:
-                raise ConfigError(
-                    "setup.treadmill", "only the strip setup has a treadmill: must be false or omitted for kind = 'centered'"
-                )
+        rules = setup_class(s.kind)  # the setup's own rules (class attributes of dynfrac.setups)
+        if s.crack_length is None:
+            s._set("crack_length", rules.default_crack_fraction * W)
+        elif not s.crack_length < rules.max_crack_fraction * W:
+            frac = rules.max_crack_fraction
+            limit = "grid.width" if frac == 1.0 else f"grid.width/{1.0 / frac:g}"
+            raise ConfigError(
+                "setup.crack_length",
+                f"must be > 0 and < {limit} ({frac * W!r}) for {rules.seed_description}, got {s.crack_length!r}",
+            )
+        if s.treadmill is None:
+            s._set("treadmill", rules.has_treadmill)
+        elif s.treadmill and not rules.has_treadmill:
+            with_treadmill = " / ".join(k for k in SETUP_KINDS if setup_class(k).has_treadmill)
+            raise ConfigError(
+                "setup.treadmill",
+                f"only the {with_treadmill} setup has a treadmill: must be false or omitted for kind = {s.kind!r}",
+            )
         if not s.crack_width < 0.5 * H:
             raise ConfigError(
                 "setup.crack_width", f"must be > 0 and < grid.height/2 ({0.5 * H!r}), got {s.crack_width!r}"
@@ -257,7 +253,7 @@ class Config(BaseModel):
         if r.max_steps is not None:
             ends.append(r.max_steps * self.time.dt)
         if not s.treadmill:
-            free = (0.5 * g.width if s.kind == "centered" else g.width - 5.0) - s.crack_length
+            free = setup_class(s.kind).free_run_length(g.width, s.crack_length)
             ends.append(max(free, g.spacing) / EXPECTED_SPEED)
         return float(min(ends))
 

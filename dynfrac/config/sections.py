@@ -17,7 +17,9 @@ from typing import Any, ClassVar, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 from pydantic_core import PydanticCustomError
 
+from dynfrac.kernels import BACKENDS
 from dynfrac.model.parameters import DEFAULT_E_C, MODEL_PARAMETERS
+from dynfrac.setups import SETUP_KINDS
 
 from .errors import ConfigError
 
@@ -193,7 +195,7 @@ class SetupSection(_Section):
 
     section: ClassVar[str] = "setup"
 
-    kind: Literal["strip", "centered"] = _f(
+    kind: Literal[SETUP_KINDS] = _f(
         "strip",
         "'strip': mode-I strip with an edge crack and treadmill; 'centered': centred seed crack "
         "growing both ways (J-integral).",
@@ -250,7 +252,7 @@ class RunSection(_Section):
 
     section: ClassVar[str] = "run"
 
-    backend: Literal["cpu", "reference", "cuda"] = _f(
+    backend: Literal[BACKENDS] = _f(
         "cpu", "'cpu' (fused numba), 'reference' (vectorised NumPy) or 'cuda' (GPU)."
     )
     dtype: Literal["float64", "float32"] = _f("float64", "Floating-point precision of the fields.")

@@ -29,6 +29,9 @@ Method (``find_branches``):
 
 Branches are assumed to run forward (|angle| < 90° from +x), as in every
 tip-splitting the paper shows.
+
+From a tip path instead of a field: ``branch_switch_x`` finds where the leading front jumped to another
+branch (a sideways move between two rows that no continuous tip makes).
 """
 from __future__ import annotations
 
@@ -395,3 +398,17 @@ def branch_half_angle(phi: np.ndarray, spacing: float, window: tuple[float, floa
     info = split_info(phi, spacing, x0, y0, window=window, level=level, min_length=min_length,
                       symmetry_tol=symmetry_tol)
     return info.half_angle, info.symmetric, info.angles
+
+
+def branch_switch_x(ts: dict, c_d: float, min_jump: float = 2.0) -> float:
+    """x_tip (ξ, lab frame) at the first row where y_tip jumps by more than max(min_jump, 3 c_d Δt_row)
+    from the previous row — a move no continuous tip makes, i.e. the leading front has switched to another
+    branch; nan when none."""
+    t, y, x = (np.asarray(ts[k], float) for k in ("t", "y_tip", "x_tip"))
+    ok = np.isfinite(t) & np.isfinite(y) & np.isfinite(x)
+    t, y, x = t[ok], y[ok], x[ok]
+    if t.size < 2:
+        return float("nan")
+    jump = np.abs(np.diff(y)) > np.maximum(min_jump, 3.0 * c_d * np.diff(t))
+    k = np.nonzero(jump)[0]
+    return float(x[k[0] + 1]) if k.size else float("nan")

@@ -1,5 +1,8 @@
 """Near-tip fields: the nonlinear length ℓ, ε_yy ahead of the tip, the energy budget.
 
+``snapshot_measurements`` makes every measurement of one saved snapshot that ``dynfrac.analysis`` stores
+(tip, split, ℓ, ε_yy ahead of the tip, the snapshot's Γ_diss).
+
 Pure functions of saved node arrays (ny, nx) indexed [j, i]; ``x0``, ``y0`` are
 the coordinates of node (0, 0). Units: lengths ξ, strains dimensionless,
 energies per unit thickness μ ξ².
@@ -25,6 +28,11 @@ from ..kernels.common import Grid, State
 from ..kernels.pointwise import stress_on
 from ..kernels.operators import corner_mean, discrete_energies, element_F
 from ..model import ENERGIES, ModelParameters
+from .branches import snapshot_split
+from .jintegral import gamma_from_dissipation
+from .tip import locate_tip
+
+DISS_WINDOW = 0.3  # H: the snapshot's Γ_diss integrates |x − x_tip| ≤ 0.3H (as the centred setup's column)
 
 
 def nonlinearity_ratio(ux, uy, params: ModelParameters, spacing: float) -> np.ndarray:
@@ -118,4 +126,63 @@ def energy_budget(state_arrays, params: ModelParameters, spacing: float, *, diss
     if dissipated is not None:
         out["dissipated"] = float(dissipated)
         out["total"] = out["E"] + float(dissipated)
+    return out
+
+
+def snapshot_measurements(arrays: dict, x0: float, setup, params, v: float) -> dict:
+    """Tip, split, ℓ and ε_yy ahead of the tip of one snapshot (what ``dynfrac.analysis`` stores; see its
+    module docstring).
+
+    ``arrays``: phi, ux, uy, vx, vy node arrays; ``x0``: x of column 0; ``setup``: the run's setup object
+    (for the spacing, y0, H and, for the centred crack, x_centre); v: the tip speed (for Γ_diss).
+    """
+    h = setup.grid.spacing
+    y0 = setup.y0
+    H = setup.height
+    phi, ux, uy = arrays["phi"], arrays["ux"], arrays["uy"]
+    ny, nx = phi.shape
+    tip = locate_tip(phi, h, x0, y0, anchor=setup.crack_anchor)  # the crack's own front, not any damage
+    out: dict = {"tip": {"x": tip.x, "y": tip.y, "found": bool(tip.found)}}
+    try:
+        si = snapshot_split(phi, setup, x0)
+        out["split_obj"] = si
+        out["split"] = {"split": bool(si.split), "n_branches": int(si.n_branches), "split_x": si.split_x,
+                        "split_y": si.split_y, "half_angle": si.half_angle, "angles": list(si.angles),
+                        "symmetric": bool(si.symmetric) if si.split else None,
+                        "branch_tips": [[b.x, b.y] for b in si.branches]}
+    except Exception as exc:  # noqa: BLE001 - a degenerate field (e.g. intact) must not stop the analysis
+        out["split_obj"] = None
+        out["split"] = {"error": f"{type(exc).__name__}: {exc}"}
+    # nonlinear length: square of side H/2 around the tip, and the whole grid
+    if tip.found:
+        region = (tip.x - 0.25 * H, tip.x + 0.25 * H, tip.y - 0.25 * H, tip.y + 0.25 * H)
+        out["ell"] = nonlinear_length(ux, uy, phi, params, h, region=region, x0=x0, y0=y0)
+    else:
+        out["ell"] = float("nan")
+    out["ell_full"] = nonlinear_length(ux, uy, phi, params, h)
+    # ε_yy(x, 0) ahead of the tip
+    if tip.found:
+        d, e = eps_yy_ahead(ux, uy, h, tip.x, 0.0, x0=x0, y0=y0, behind=1.0)
+        x_right = x0 + (nx - 1) * h
+        keep = d <= min(0.5 * H, x_right - tip.x)
+        d, e = d[keep], e[keep]
+        ahead = d >= 0.5
+        strain = float(setup.strain)
+        eps = {"x_minus_tip": d, "eps_yy": e, "far_field_strain": strain, "y": 0.0}
+        if ahead.any():
+            k = int(np.argmin(np.where(ahead, e, np.inf)))
+            eps.update({"min": float(e[k]), "x_min": float(d[k]), "negative": bool(np.any(e[ahead] < 0))})
+        else:
+            eps.update({"min": float("nan"), "x_min": float("nan"), "negative": None})
+        out["eps_yy"] = eps
+    else:
+        out["eps_yy"] = None
+    # Γ0 + χ⁻¹ v ∫(∂_xφ)² over the tip's window |x − x_tip| ≤ 0.3H, once that has left the seed's end (whose
+    # frozen step in φ would otherwise count; see dynfrac.setups.centered)
+    out["Gamma_diss_snapshot"] = float("nan")
+    if np.isfinite(v) and v > 0 and tip.found:
+        x_lo = tip.x - DISS_WINDOW * H
+        if x_lo >= setup.seed_end:
+            region = (x_lo, tip.x + DISS_WINDOW * H, -np.inf, np.inf)
+            out["Gamma_diss_snapshot"] = gamma_from_dissipation(phi, params, h, v, region=region, x0=x0, y0=y0)
     return out

@@ -49,6 +49,9 @@ Amplitude and onset without a threshold (``path_envelope``, step 7):
    e^{gx} exactly by e^{g²σ_x²/2}, which is removed; ``onset_x_envelope`` is where
    the fitted exponential leaves A_base — the Hopf onset, measured without any
    amplitude threshold.
+
+``path_measurements(ts)`` applies ``analyze_path`` to a run's time series (up to a split point) and adds the
+speeds there: v_c at the onset, v_split ``SPLIT_LEAD`` before the split, v_fork at it.
 """
 from __future__ import annotations
 
@@ -58,6 +61,10 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d, uniform_filter1d
 from scipy.signal import hilbert
 
+from .tip import SAVGOL_WINDOW, savgol_speed
+
+#: ξ before the split point (fork) at which ``path_measurements`` reads v_split
+SPLIT_LEAD = 5.0
 #: absolute floor of the cycle threshold that *classifies* a path as oscillating (ξ): a lattice-pinned straight
 #: crack wanders by ~1e-3 ξ at long wavelengths (measured on ℓ = 0, H = 60–100ξ strips). It is not used by the
 #: amplitude, the growth rate or the onset (``path_envelope``), which have no threshold.
@@ -460,3 +467,42 @@ def onset_velocity(t, x, v, onset_x: float, *, window: float = 0.0) -> float:
         if m.any():
             return float(np.mean(v[m]))
     return float(np.interp(t_on, t, v))
+
+
+def path_measurements(ts: dict, split_x: float = float("nan"), window: float = SAVGOL_WINDOW):
+    """``analyze_path`` of the time series' tip path (up to ``split_x`` when finite) and v_c.
+
+    Speeds are the centred Savitzky–Golay derivative of x_tip(t) over ``window`` ξ/c_s
+    (``diagnostics.tip.savgol_speed``; the run's trailing ``v`` column where the series is too short).
+    v_c is the speed at the envelope onset (``onset_x_envelope``: where the amplitude starts to grow
+    exponentially) when that is measured, else at the cycle onset; v_c_cycles is always the latter.
+    """
+    x = np.asarray(ts.get("x_tip", []), dtype=float)
+    y = np.asarray(ts.get("y_tip", []), dtype=float)
+    x_max = float(split_x) if np.isfinite(split_x) else None
+    pa = analyze_path(x, y, x_max=x_max)
+    d = pa.as_dict()
+    t = np.asarray(ts.get("t", []), dtype=float)
+    v = np.asarray(ts.get("v", []), dtype=float)
+    if t.size:
+        vs_ = savgol_speed(t, x, window)
+        if np.isfinite(vs_).any():
+            v = vs_
+    vc = vs = vf = vcc = float("nan")
+    m = np.isfinite(v) & np.isfinite(x)
+    if pa.oscillating and t.size:
+        vcc = onset_velocity(t[m], x[m], v[m], pa.onset_x, window=1.0)
+        vc = vcc
+    if np.isfinite(pa.onset_x_envelope) and t.size:  # measured growth: v_c whatever the classification
+        vc = onset_velocity(t[m], x[m], v[m], pa.onset_x_envelope, window=1.0)
+    d["v_c_cycles"] = vcc
+    d["speed_window"] = float(window)
+    if x_max is not None and t.size:
+        # the fork of the φ = ½ contours lies ~3ξ past where the tip starts to deviate and slow down:
+        # v_split is the approach speed SPLIT_LEAD before the fork, v_fork the speed at the fork
+        vs = onset_velocity(t[m], x[m], v[m], x_max - SPLIT_LEAD, window=1.0)
+        vf = onset_velocity(t[m], x[m], v[m], x_max, window=1.0)
+    d["v_c"] = vc
+    d["v_split"] = vs
+    d["v_fork"] = vf
+    return pa, d

@@ -5,8 +5,8 @@ Pure functions of a φ field (and of tip histories). Lengths in ξ, times in ξ/
 
 The crack (``crack_mask``) is the part of the broken region φ < ½ *connected* (8-connectivity,
 ``scipy.ndimage.label``) to the crack's mouth or wake — the components touching the left edge (the strip:
-``anchor="left"``), or the component holding a given node (the centred seed: its centre node,
-``crack_anchor``). The tip (``locate_tip``) is the most advanced point of that region's φ = ½ contour,
+``anchor="left"``), or the component holding a given node (the centred seed: its centre node). A setup
+names its own anchor (``dynfrac.setups.Setup.crack_anchor``). The tip (``locate_tip``) is the most advanced point of that region's φ = ½ contour,
 sub-grid (linear interpolation along the row, parabola through the neighbouring rows' crossings); after a
 split every branch front of it is in ``crack_fronts`` and the leading one is the tip. Damage that is not
 connected to the crack — φ < ½ islands and φ < 0.9 spots whose component holds no crack node
@@ -55,19 +55,6 @@ class Tip:
     y: float
     row: int
     found: bool = True
-
-
-def crack_anchor(setup) -> object:
-    """The ``anchor`` of ``crack_mask`` for a setup: ``setup.crack_anchor`` (``dynfrac.setups.Setup``; the
-    strip's crack runs in from the left edge, "left"; the centred seed holds the centre node (centre row,
-    centre column)). The run and the analysis read the attribute directly; this function also accepts a
-    bare stand-in without it (``name``, ``grid.ny``, ``centre_col``), read by its ``name``."""
-    anchor = getattr(type(setup), "crack_anchor", None)
-    if anchor is not None:
-        return setup.crack_anchor
-    if getattr(setup, "name", "") == "centered":  # a stand-in object, not a Setup
-        return ((setup.grid.ny - 1) // 2, int(setup.centre_col))
-    return "left"
 
 
 def _bbox(mask: np.ndarray):

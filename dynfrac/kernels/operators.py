@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
+from ..model import ModelParameters
 from .common import Grid, State
 from .pointwise import energy_on
 from .stencil import corner_F
@@ -59,9 +59,9 @@ def discrete_energies(s: State, params: ModelParameters, grid: Grid) -> dict[str
     U_grad = Σ_edges ½ κ (φ_a − φ_b)²; U_w = Σ_nodes w(φ) e_c Δ².
     """
     h = grid.spacing
-    energy = ENERGIES[params.energy]
-    degr = DEGRADATIONS[params.degradation].fn.py_func
-    kin = KINETICS[params.kinetic].fn.py_func
+    energy = params.physics.energy
+    degr = params.physics.degradation.fn.py_func
+    kin = params.physics.kinetic.fn.py_func
     phi = s.phi.astype(np.float64)
     g, dg, w, _ = degr(phi)
     f, _ = kin(g, dg, params.g_delta)

@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
+from ..model import ModelParameters
 from .common import MIRROR, Boundaries, Grid, State, StepperBase, band_from_row_minima
 from .operators import corner_mean, discrete_energies, divergence, element_F, laplacian, node_mean
 from .pointwise import energy_on, stress_on
-from .stencil import beeman_u, phi_euler, phi_rate, released_local
+from .stencil import beeman_u, beeman_v, phi_euler, phi_rate, released_local
 
 __all__ = ["ReferenceStepper", "phi_band",
            # the backend-neutral operators, re-exported (they live in dynfrac.kernels.operators)
@@ -72,9 +72,9 @@ class ReferenceStepper(StepperBase):
     def __init__(self, params: ModelParameters, grid: Grid, dt: float, boundaries: Boundaries | None = None,
                  damping: np.ndarray | None = None, check_stability: bool = True, phi_substeps: int = 1):
         self._init_common(params, grid, dt, boundaries, check_stability, phi_substeps)
-        self.energy = ENERGIES[params.energy]
-        self.degr = DEGRADATIONS[params.degradation].fn.py_func
-        self.kin = KINETICS[params.kinetic].fn.py_func
+        self.energy = params.physics.energy
+        self.degr = params.physics.degradation.fn.py_func
+        self.kin = params.physics.kinetic.fn.py_func
         self.damping = np.zeros(grid.nx) if damping is None else np.asarray(damping, dtype=np.float64)
 
     # -- pieces -------------------------------------------------------------
@@ -201,8 +201,8 @@ class ReferenceStepper(StepperBase):
         atx = (Fx1 - rate * vx[I]) / f1 + damp_x
         aty = (Fy1 - rate * vy[I]) / f1 + damp_y
         vx1, vy1 = vx.copy(), vy.copy()
-        vx1[I] = vx[I] + (5.0 * atx + 8.0 * anx - apx[I]) * dt / 12.0
-        vy1[I] = vy[I] + (5.0 * aty + 8.0 * any_ - apy[I]) * dt / 12.0
+        vx1[I] = beeman_v.py_func(vx[I], atx, anx, apx[I], dt / 12.0)
+        vy1[I] = beeman_v.py_func(vy[I], aty, any_, apy[I], dt / 12.0)
         _columns(vx1, vx, self.boundaries)
         _columns(vy1, vy, self.boundaries)
         ax1, ay1 = apx.copy(), apy.copy()

@@ -8,6 +8,9 @@ from __future__ import annotations
 from .base import DampingBands, Setup
 from .strip import StripSetup
 
+#: the ``setup.kind`` values (``dynfrac.config`` lists them in this order)
+SETUP_KINDS = ("strip", "centered")
+
 
 def setup_class(kind: str) -> type[Setup]:
     """The :class:`Setup` subclass of ``setup.kind``; ValueError for an unknown kind."""
@@ -33,4 +36,4 @@ def build_setup(cfg):
     return cls(params, cfg.grid.height, cfg.grid.width, cfg.grid.spacing, **common)
 
 
-__all__ = ["DampingBands", "Setup", "StripSetup", "build_setup", "setup_class"]
+__all__ = ["SETUP_KINDS", "DampingBands", "Setup", "StripSetup", "build_setup", "setup_class"]

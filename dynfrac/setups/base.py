@@ -32,6 +32,10 @@ Required of a subclass (abstract; the class refuses to be instantiated without t
 - ``crack_anchor`` → ``"left"`` or (j, i): the ``anchor`` of ``diagnostics.tip.crack_mask`` that picks
   the crack's own φ < ½ region (the strip's runs in from the left edge; the centred seed holds its centre node).
 
+Configuration rules (class attributes, defaults here; ``dynfrac.config`` validates ``[setup]`` with them):
+``has_treadmill``, ``default_crack_fraction``, ``max_crack_fraction``, ``seed_description``,
+``free_run_length``.
+
 Optional (defaults here): ``treadmill`` (False) and ``treadmill_shift`` (no shift), ``extra_columns`` (none)
 and ``observe`` (no extra measurements), ``measures_gamma`` (False), ``symmetric_about_centre`` (False) and
 ``analysis_window`` (the whole grid; the right half when symmetric), ``odd_width`` (nx as it comes),
@@ -47,7 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kernels.common import Boundaries, Grid, State
-from ..model import ENERGIES, ModelParameters, delta_y_from_load, uniaxial_energy_density
+from ..model import ModelParameters, delta_y_from_load, uniaxial_energy_density
 from .relax import RelaxationReport, relax
 
 
@@ -109,12 +113,29 @@ class Setup(abc.ABC):
     symmetric_about_centre: bool = False
     #: names of the setup's own time-series columns, filled each tick by ``observe``
     extra_columns: tuple[str, ...] | list[str] = ()
-    #: the time series holds the J-integral / Γ columns that ``analysis.gamma_measurements`` reads
+    #: the time series holds the J-integral / Γ columns that ``diagnostics.gamma.gamma_measurements`` reads
     measures_gamma: bool = False
     #: make nx odd (so that the strip centre is a node column)
     odd_width: bool = False
     #: ξ: the run ends when a crack without treadmill is this close to the right edge (``crack_at_end``)
     end_margin: float = 5.0
+
+    # -- configuration rules (``dynfrac.config`` reads them from the class, before any setup is built) -----
+    #: the setup can run a treadmill: ``setup.treadmill`` defaults to this, and true is refused where it is False
+    has_treadmill: bool = False
+    #: ``setup.crack_length`` defaults to this × grid.width (as ``default_crack_length``) …
+    default_crack_fraction: float = 0.5
+    #: … and must be < this × grid.width
+    max_crack_fraction: float = 1.0
+    #: how the configuration's messages name the setup ("… for the strip")
+    seed_description: str = "this setup"
+
+    @classmethod
+    def free_run_length(cls, width: float, crack_length: float) -> float:
+        """ξ a tip can run without a treadmill, from a seed of ``crack_length`` in a box of ``width``, before
+        ``crack_at_end`` stops the run (``end_margin`` short of the right edge): the configuration's rough
+        guide to the expected run time (``Config.expected_run_time``)."""
+        return width - cls.end_margin - crack_length
 
     def __init__(self, params: ModelParameters, height: float, width: float, spacing: float = 0.2, *,
                  w_over_gamma0: float | None = 2.0, delta_y: float | None = None,
@@ -128,7 +149,7 @@ class Setup(abc.ABC):
             delta_y = delta_y_from_load(params, self.height, w_over_gamma0)
         self.delta_y = float(delta_y)
         self.strain = 2.0 * self.delta_y / self.height
-        self.W = self.height * uniaxial_energy_density(params.energy, self.strain, params.j_min)
+        self.W = self.height * uniaxial_energy_density(params.physics.energy, self.strain, params.j_min)
         self.y = (np.arange(self.grid.ny) - (self.grid.ny - 1) // 2) * spacing
         self.y0 = float(self.y[0])
         self.centre_col = (self.grid.nx - 1) // 2
@@ -199,7 +220,7 @@ class Setup(abc.ABC):
     # -- initial state -------------------------------------------------------
     def params_stress_scale(self) -> float:
         """|P_yy| of the far-field uniaxial state (μ)."""
-        return ENERGIES[self.params.energy].stress.py_func(1.0, 0.0, 0.0, 1.0 + self.strain, self.params.j_min)[3]
+        return self.params.physics.energy.stress.py_func(1.0, 0.0, 0.0, 1.0 + self.strain, self.params.j_min)[3]
 
     def far_field(self, state: State | None = None) -> dict[str, np.ndarray]:
         """The intact, strained column at rest (each array (ny,)).

@@ -71,7 +71,7 @@ from ..diagnostics.tip import locate_tip
 from ..kernels.common import Boundaries, State
 from ..kernels.pointwise import energy_on
 from ..kernels.operators import corner_mean, element_F
-from ..model import DEGRADATIONS, ENERGIES, KINETICS, ModelParameters
+from ..model import ModelParameters
 from .base import DampingBands, Setup, crack_profile
 
 #: default J-contour box sides as fractions of H
@@ -98,9 +98,9 @@ def box_energy(arrays, params: ModelParameters, spacing: float, centre, box: flo
     h = float(spacing)
     get = (lambda k: arrays[k]) if isinstance(arrays, dict) else (lambda k: getattr(arrays, k))
     phi, ux, uy, vx, vy = (np.asarray(get(k), dtype=np.float64) for k in ("phi", "ux", "uy", "vx", "vy"))
-    g, dg, _, _ = DEGRADATIONS[params.degradation].fn.py_func(phi)
-    f, _ = KINETICS[params.kinetic].fn.py_func(g, dg, params.g_delta)
-    U = corner_mean(g) * energy_on(ENERGIES[params.energy], element_F(ux, uy, h), params.j_min)
+    g, dg, _, _ = params.physics.degradation.fn.py_func(phi)
+    f, _ = params.physics.kinetic.fn.py_func(g, dg, params.g_delta)
+    U = corner_mean(g) * energy_on(params.physics.energy, element_F(ux, uy, h), params.j_min)
     T = corner_mean(0.5 * f * (vx * vx + vy * vy))
     ny, nx = U.shape
     xc, yc = float(centre[0]), float(centre[1])
@@ -119,6 +119,15 @@ class CenteredSetup(Setup):
     odd_width = True
     extra_columns = ["x_tip_left", "J_b1", "J_b2", "J_b3", "Jc_b1", "Jc_b2", "Jc_b3", "E_b1", "E_b2", "E_b3",
                      "Gamma_J", "Gamma_diss"]
+    has_treadmill = False
+    default_crack_fraction = 0.1
+    max_crack_fraction = 0.5  # the seed's half-length: it must end before the right edge
+    seed_description = "the centered seed"
+
+    @classmethod
+    def free_run_length(cls, width: float, crack_length: float) -> float:
+        """From the seed's right end (x_centre + crack_length) to the right edge."""
+        return 0.5 * width - crack_length
 
     def __init__(self, params: ModelParameters, height: float, width: float, spacing: float = 0.2, *,
                  boxes: tuple[float, ...] | None = None, end_margin: float | None = None,
@@ -142,8 +151,8 @@ class CenteredSetup(Setup):
 
     # -- hooks ----------------------------------------------------------------
     def default_crack_length(self) -> float:
-        """A tenth of the width: the seed spans x_centre ± 0.1 W."""
-        return 0.1 * self.grid.width
+        """A tenth of the width (``default_crack_fraction``): the seed spans x_centre ± 0.1 W."""
+        return self.default_crack_fraction * self.grid.width
 
     @property
     def seed_tip_x(self) -> float:

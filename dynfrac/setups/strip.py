@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels.common import Boundaries, State
-from ..model import ENERGIES, ModelParameters
+from ..model import ModelParameters
 from .base import DampingBands, Setup, crack_profile, damping_ramp, nodes_for  # noqa: F401  (re-exported)
 
 
@@ -31,6 +31,10 @@ class StripSetup(Setup):
 
     name = "strip"
     boundaries = Boundaries(left="mirror", right="fixed")
+    has_treadmill = True
+    default_crack_fraction = 0.5
+    max_crack_fraction = 1.0
+    seed_description = "the strip"
 
     def __init__(self, params: ModelParameters, height: float, width: float, spacing: float = 0.2, *,
                  treadmill: bool = True, **common):
@@ -39,7 +43,7 @@ class StripSetup(Setup):
         super().__init__(params, height, width, spacing, **common)
         self.treadmill = bool(treadmill)
         #: c_s: the fastest wave of the energy (bounds the treadmill shift per tick)
-        self.max_tip_speed = float(ENERGIES[params.energy].c_d)
+        self.max_tip_speed = float(params.c_d)
 
     @classmethod
     def options_from_config(cls, cfg) -> dict:
@@ -48,8 +52,8 @@ class StripSetup(Setup):
 
     # -- hooks ----------------------------------------------------------------
     def default_crack_length(self) -> float:
-        """Half the strip: the edge crack ends at x = W/2."""
-        return self.grid.width / 2
+        """Half the strip (``default_crack_fraction``): the edge crack ends at x = W/2."""
+        return self.default_crack_fraction * self.grid.width
 
     @property
     def seed_tip_x(self) -> float:

@@ -1,5 +1,5 @@
 """The figures of the paper's studies, drawn from a sweep's results Dataset (matplotlib, Agg, through
-``dynfrac.plots._plt``).
+``dynfrac.plots._plt`` and ``_save``).
 
 ``STUDIES`` maps a study name (what a sweep file's ``sweep.plot`` names) to its :class:`Study`: the
 paper figure it redraws and its ``plot(ds, out_png)``; ``plot_study(ds, png)`` draws the one the
@@ -17,7 +17,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..plots import _plt
+from ..plots import _plt, _save
 
 __all__ = ["STUDIES", "Study", "plot_study", "plot_phase_diagram", "plot_vc_gdelta", "plot_lambda_ell",
            "plot_amplitude_load", "plot_gamma_v"]
@@ -110,12 +110,8 @@ def _fmtv(v) -> str:
 
 
 def _finish(fig, out_png) -> Path:
-    out = Path(out_png)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    _plt().close(fig)
-    return out
+    """Save a study figure: ``dynfrac.plots._save`` at 120 dpi, with matplotlib's Software stamp."""
+    return _save(fig, out_png, dpi=120, software_stamp=True)
 
 
 def _scatter(ax, x, y, marker, colour, edge, **kw):
@@ -284,7 +280,7 @@ def plot_amplitude_load(ds, out_png) -> Path:
 def _gamma_curve(run_dir: Path, edges):
     """(v, Γ/Γ0) of one centred-crack run: the speed bins of summary["analysis"]["gamma"], else binned
     from the time series (Gamma_J column, or a J column divided by v); None without data."""
-    from dynfrac.diagnostics.gamma import bin_by_speed, gamma_series
+    from dynfrac.diagnostics.gamma import bin_by_speed, gamma_from_J
     from dynfrac.io import read_timeseries
 
     try:
@@ -313,7 +309,7 @@ def _gamma_curve(run_dir: Path, edges):
         jcols = [n for n in numeric if n == "J" or n.startswith("J_")]
         if not jcols:
             return None
-        g = gamma_series(np.asarray(numeric[sorted(jcols)[0]], dtype=float), v)
+        g = gamma_from_J(np.asarray(numeric[sorted(jcols)[0]], dtype=float), v)
     vc, gm, _, cnt = bin_by_speed(np.abs(v), g / gamma0, edges)
     m = (cnt > 0) & np.isfinite(gm)
     return vc[m], gm[m]

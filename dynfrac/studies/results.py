@@ -8,7 +8,7 @@ Results table
 ``status`` (a run's status: finished, wall-clock-limit, interrupted, non-finite, runaway; or invalid,
 error, pending), ``reason``, ``steps``, ``t``, ``v_max``, ``d_over_H``, ``state`` (straight, oscillatory,
 tip-split, tip-split-after-oscillation), ``v_c`` (speed at the oscillation onset), ``v_split`` (speed
-5 ξ before the split point, ``analysis.SPLIT_LEAD``), ``wavelength`` (λ), ``amplitude`` (A), ``half_angle``
+5 ξ before the split point, ``diagnostics.oscillation.SPLIT_LEAD``), ``wavelength`` (λ), ``amplitude`` (A), ``half_angle``
 (split half-angle, degrees), ``gamma`` (Γ/μξ from the dissipation, Γ0 + χ⁻¹v∫(∂_xφ)²dV, at the analysed
 snapshot), ``ell`` (ℓ/ξ), ``error``; the analysis columns come from ``summary["analysis"]`` (state;
 path.v_c, path.v_split, path.wavelength, path.amplitude; split.half_angle; gamma.Gamma_diss_snapshot; ell). Missing

@@ -57,12 +57,11 @@ from __future__ import annotations
 import json
 import math
 import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from dynfrac.config import EXCLUSIVE_KEYS, SECTIONS
+from dynfrac.config import EXCLUSIVE_KEYS, SECTIONS, ConfigError, read_toml_document
 
 __all__ = [
     "SweepError",
@@ -94,6 +93,13 @@ class SweepError(Exception):
 
     def __reduce__(self):
         return (type(self), (self.where, self.problem))
+
+
+def _read_error(err: ConfigError) -> OSError | UnicodeDecodeError | None:
+    """The OSError or UnicodeDecodeError that ``read_toml_document`` turned into ``err`` (its context: it
+    raises inside the handler), or None for a TOML syntax error; the sweep messages quote it as they always have."""
+    cause = err.__context__
+    return cause if isinstance(cause, (OSError, UnicodeDecodeError)) else None
 
 
 def _q(key: str) -> str:
@@ -252,15 +258,12 @@ def load_sweep(sweep, *, base_dir: str | Path | None = None) -> SweepSpec:
         return sweep_from_dict(sweep, base_dir=base_dir)
     path = Path(sweep)
     try:
-        data = path.read_bytes()
-    except OSError as e:
-        raise SweepError(str(path), f"cannot read sweep file: {e.strerror or e}") from None
-    try:
-        doc = tomllib.loads(data.decode("utf-8"))
-    except UnicodeDecodeError as e:
-        raise SweepError(str(path), f"not UTF-8 text: {e.reason} at byte {e.start}") from None
-    except tomllib.TOMLDecodeError as e:
-        raise SweepError(str(path), f"TOML syntax error: {e}") from None
+        doc = read_toml_document(path)
+    except ConfigError as e:
+        cause = _read_error(e)
+        if isinstance(cause, OSError):
+            raise SweepError(str(path), f"cannot read sweep file: {cause.strerror or cause}") from None
+        raise SweepError(str(path), e.problem) from None  # not UTF-8 text / TOML syntax error: the same words
     return sweep_from_dict(doc, base_dir=path.parent if base_dir is None else base_dir, source=str(path),
                            default_name=path.stem)
 
@@ -314,13 +317,13 @@ def _parse(doc, base_dir: Path, source, default_name) -> SweepSpec:
         p = Path(bpath)
         p = p if p.is_absolute() else base_dir / p
         try:
-            btext = p.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as e:
-            raise SweepError("sweep.base", f"cannot read base configuration {str(p)!r}: {getattr(e, 'strerror', None) or e}") from None
-        try:
-            bdoc = tomllib.loads(btext)
-        except tomllib.TOMLDecodeError as e:
-            raise SweepError("sweep.base", f"{p}: TOML syntax error: {e}") from None
+            bdoc = read_toml_document(p)
+        except ConfigError as e:
+            cause = _read_error(e)
+            if cause is not None:
+                raise SweepError("sweep.base", f"cannot read base configuration {str(p)!r}: "
+                                               f"{getattr(cause, 'strerror', None) or cause}") from None
+            raise SweepError("sweep.base", f"{p}: {e.problem}") from None  # "TOML syntax error: …"
         _check_base(bdoc, f"{p}", SECTIONS)
         base = {s: dict(t) for s, t in bdoc.items()}
     inline = doc.get("base", {})

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from dynfrac.diagnostics.gamma import bin_by_speed, gamma_series, tip_speed
+from dynfrac.diagnostics.gamma import bin_by_speed, gamma_from_J, tip_speed
 
 
 def test_tip_speed_exact_for_quadratic_motion():
@@ -14,14 +14,14 @@ def test_tip_speed_exact_for_quadratic_motion():
     assert np.isnan(tip_speed(t[:2], x[:2], 1.0)).all()
 
 
-def test_gamma_series_and_binning():
+def test_gamma_from_J_and_binning():
     v = np.array([0.01, 0.2, 0.4, 0.6, 0.61, 0.8])
     J = 0.3 * v * (1 + v)  # Γ = 0.3(1 + v)
-    g = gamma_series(J, v, min_speed=0.05)
+    g = gamma_from_J(J, v, min_speed=0.05)
     assert np.isnan(g[0])
     assert np.allclose(g[1:], 0.3 * (1 + v[1:]))
     # a left-moving tip: Γ uses |v|
-    assert gamma_series([0.12], [-0.4])[0] == pytest.approx(0.3)
+    assert gamma_from_J([0.12], [-0.4])[0] == pytest.approx(0.3)
     vc, gm, gs, n = bin_by_speed(v, g, [0.0, 0.5, 0.7, 1.0])
     assert list(n) == [2, 2, 1]  # the nan sample is dropped
     assert gm[1] == pytest.approx(0.3 * (1 + 0.605)) and vc[1] == pytest.approx(0.605)

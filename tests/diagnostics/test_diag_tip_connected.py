@@ -1,13 +1,11 @@
 """The tip is the front of the crack's own φ < ½ region; other damage is an event, jumps are refused."""
 import logging
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from dynfrac.diagnostics.tip import (
     JUMP_MARGIN,
-    crack_anchor,
     crack_fronts,
     crack_mask,
     damage_spots,
@@ -124,20 +122,31 @@ def test_jump_guard_refuses_a_front_faster_than_the_fastest_wave():
     assert new3 == [] and tip3.x > 59.0
 
 
+def _setup(kind):
+    """A real setup of the given kind on a 40ξ × 101ξ grid of spacing H."""
+    from dynfrac.io import config_from_dict
+    from dynfrac.setups import build_setup
+
+    return build_setup(config_from_dict({"grid": {"height": 40.0, "width": 101.0, "spacing": H},
+                                         "setup": {"kind": kind}}))
+
+
 def test_centred_seed_anchor_is_its_centre():
-    X, Y, y0 = strip_grid(40.0, 101.0)
-    ny, nx = X.shape
-    d = np.hypot(np.maximum(np.abs(X - 50.4) - 10.0, 0.0), Y)
+    centred = _setup("centered")
+    ny, nx = centred.grid.ny, centred.grid.nx
+    X, Y, y0 = strip_grid(40.0, (nx - 1) * H)  # the setup's own nodes
+    assert X.shape == (ny, nx) and y0 == pytest.approx(centred.y0)
+    xc = centred.x_centre
+    d = np.hypot(np.maximum(np.abs(X - xc) - 10.0, 0.0), Y)
     phi = np.minimum(crack_profile(d, 1.0), spot(X, Y, 85.0, 2.0))
-    setup = SimpleNamespace(name="centered", grid=SimpleNamespace(ny=ny, nx=nx), centre_col=(nx - 1) // 2)
-    anchor = crack_anchor(setup)
+    anchor = centred.crack_anchor
     assert anchor == ((ny - 1) // 2, (nx - 1) // 2)
-    assert locate_tip(phi, H, 0.0, y0, anchor=anchor).x == pytest.approx(50.4 + 11.0, abs=0.05)
-    assert locate_tip(phi, H, 0.0, y0).x == pytest.approx(50.4 + 11.0, abs=0.05)  # auto: the largest component
-    assert crack_anchor(SimpleNamespace(name="strip")) == "left"
+    assert locate_tip(phi, H, 0.0, y0, anchor=anchor).x == pytest.approx(xc + 11.0, abs=0.05)
+    assert locate_tip(phi, H, 0.0, y0).x == pytest.approx(xc + 11.0, abs=0.05)  # auto: the largest component
+    assert _setup("strip").crack_anchor == "left"
     # a damaged region larger than the seed: the anchor still picks the seed, "largest" would not
     big = np.minimum(phi, np.where((np.abs(X - 85.0) < 6.0) & (np.abs(Y + 8.0) < 4.0), 0.1, 1.0))
-    assert locate_tip(big, H, 0.0, y0, anchor=anchor).x == pytest.approx(50.4 + 11.0, abs=0.05)
+    assert locate_tip(big, H, 0.0, y0, anchor=anchor).x == pytest.approx(xc + 11.0, abs=0.05)
     assert locate_tip(big, H, 0.0, y0, anchor="auto").x > 90.0
 
 

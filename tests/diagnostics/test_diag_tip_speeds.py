@@ -53,7 +53,7 @@ def test_sustained_speed_above_c_R_is_flagged_and_a_short_spike_is_not():
 
 
 def test_path_measurements_v_c_is_the_speed_at_the_envelope_onset():
-    from dynfrac.analysis import path_measurements
+    from dynfrac.diagnostics.oscillation import path_measurements
 
     t = np.linspace(0.0, 700.0, 14001)
     x = 0.85 * t + 0.05 * t**2 / 700.0  # v = 0.85 + 0.1 t / 700

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from dynfrac.diagnostics.branches import snapshot_split
-from dynfrac.diagnostics.tip import crack_anchor, crack_mask, locate_tip
+from dynfrac.diagnostics.tip import crack_mask, locate_tip
 from dynfrac.io import config_from_dict
 from dynfrac.kernels.common import Boundaries, State
 from dynfrac.model import ModelParameters
@@ -99,7 +99,7 @@ def test_both_setups_answer_the_new_attributes_consistently():
         phi = st.initial_phi()
         # the anchor picks the seed: its tip is the seed's φ = ½ point, crack_width past seed_tip_x
         mask = crack_mask(phi, anchor=st.crack_anchor)
-        assert mask.any() and crack_anchor(st) == st.crack_anchor
+        assert mask.any()
         tip = locate_tip(phi, H, 0.0, st.y0, anchor=st.crack_anchor)
         assert tip.x == pytest.approx(st.seed_tip_x + st.crack_width, abs=1e-9)
         assert st.seed_end == pytest.approx(st.seed_tip_x + 2.0 * st.crack_width)

@@ -81,8 +81,7 @@ def wake_energy(run: Path, behind: float = 10.0) -> float:
 
 
 def measure(run: Path) -> dict:
-    from dynfrac.io import read_timeseries
-    from dynfrac.model import ModelParameters
+    from dynfrac.io import config_from_dict, read_timeseries
     from dynfrac.model.parameters import uniaxial_energy_density
 
     ts = read_timeseries(run / "timeseries.csv")
@@ -93,12 +92,11 @@ def measure(run: Path) -> dict:
     m = (X - X[0] >= WINDOW_FROM * H) & (X - X[0] <= WINDOW_TO * H)
     D = np.asarray(ts["dissipated"], float)
     ddt = float(np.polyfit(t[m], D[m], 1)[0])
-    p = ModelParameters(**{k: CONFIG["model"][k] for k in ("energy", "degradation", "kinetic", "g_delta", "e_c",
-                                                           "beta")})
+    p = config_from_dict(CONFIG).model_params()
     from dynfrac.model.parameters import delta_y_from_load
 
     dy = delta_y_from_load(p, H, CONFIG["loading"]["w_over_gamma0"])
-    W = H * uniaxial_energy_density(p.energy, 2 * dy / H, p.j_min)
+    W = H * uniaxial_energy_density(p.physics.energy, 2 * dy / H, p.j_min)
     gw = wake_energy(run)
     # the speed over consecutive thirds of the window: is it steady?
     thirds = [steady_speed(ts, H, WINDOW_FROM + k, WINDOW_FROM + k + 1)[0] for k in range(3)]
