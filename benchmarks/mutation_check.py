@@ -403,8 +403,14 @@ def worker(pkg_root: Path, ids: list[str], timeout: float) -> None:
         raise _Timeout()
 
     signal.signal(signal.SIGALRM, _alarm)
+    saved_path = list(sys.path)  # a test may prepend the checkout (validation scripts do): undone per mutant
     for mid in ids:
         m = by_id[mid]
+        sys.path[:] = saved_path
+        import importlib.util as _iu
+        origin = _iu.find_spec("dynfrac").origin or ""
+        if not origin.startswith(str(pkg_root)):
+            raise RuntimeError(f"{mid}: dynfrac would be imported from {origin}, not the copy {pkg_root}")
         path = pkg_root / m.file
         orig = pkg_root / (m.file + ".orig")
         shutil.copy2(path, orig)
@@ -476,7 +482,7 @@ def write_report(results: list[dict], out_json: Path, out_md: Path, meta: dict) 
              "Script: `benchmarks/mutation_check.py` (hand-written mutants, each applied alone to a temporary copy of",
              "`dynfrac/`; the checkout is never edited). Numbers: `validation/mutation.json`.", "",
              f"- run: {meta['date']}, {meta['machine']}; total wall {meta['total_wall_s']:.0f} s",
-             f"- **core** (dynfrac/model/*, dynfrac/kernels/reference.py): **{score(core)['killed']}/{len(core)} "
+             f"- **core** (dynfrac/model/*, dynfrac/kernels/reference.py, stencil.py, operators.py): **{score(core)['killed']}/{len(core)} "
              f"killed**, {score(core)['survived']} survived, {score(core)['error']} errors",
              f"- **diag** (wrong implementations the replaced tests of item 5 must catch): "
              f"{score(diag)['killed']}/{len(diag)} killed, {score(diag)['survived']} survived",
