@@ -24,16 +24,19 @@ p.add_argument("--radius", type=float, default=2.0, help="kick radius (ξ)")
 p.add_argument("--extra-distance", type=float, default=2.5, help="further travel, in H")
 p.add_argument("--wall", type=float, default=3600.0, help="wall-clock limit (s)")
 p.add_argument("--set", action="append", default=[], help="further overrides")
+p.add_argument("--no-kick", action="store_true", help="just continue (e.g. with --set run.stop_after_split=80)")
 a = p.parse_args()
 
 s = json.loads((a.src / "summary.json").read_text())
 t_end, d_end = float(s["t"]), float(s["d_over_H"])
 shutil.copytree(a.src, a.dst)
-over = [f"setup.kick_time={t_end + a.kick_dt}", f"setup.kick_amplitude={a.amplitude}",
-        f"setup.kick_radius={a.radius}", f"run.max_distance={d_end + a.extra_distance}",
+kick = [] if a.no_kick else [f"setup.kick_time={t_end + a.kick_dt}", f"setup.kick_amplitude={a.amplitude}",
+                             f"setup.kick_radius={a.radius}"]
+over = kick + [f"run.max_distance={d_end + a.extra_distance}",
         f"run.wall_clock_limit={a.wall}", "run.threads=1", "run.progress=false"] + a.set
 cfg = load_config(a.dst / "config.toml", over)
-print(f"resuming {a.dst} at t = {t_end:.1f}, d/H = {d_end:.2f}; kick at t = {t_end + a.kick_dt:.1f}", flush=True)
+print(f"resuming {a.dst} at t = {t_end:.1f}, d/H = {d_end:.2f}"
+      + ("" if a.no_kick else f"; kick at t = {t_end + a.kick_dt:.1f}"), flush=True)
 summary = Simulation(cfg, a.dst, resume=True, force=True).run()
 print(json.dumps({k: summary.get(k) for k in ("status", "reason", "t", "d_over_H", "v", "y_tip")}), flush=True)
 sys.exit(0)

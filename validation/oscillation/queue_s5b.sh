@@ -13,3 +13,8 @@ KKL=validation/reproductions/long/kkl-fig1-W2.5.toml
 ( run ell0_H200_W1.28 $CFG --set grid.height=200 --set grid.width=200 --set model.g_delta=0.01 --set run.max_distance=4 --set run.stop_after_split=30 --set output.fields_every=40 --set loading.w_over_gamma0=1.28
   run kkl_H100_W2.05 $KKL --set grid.height=100 --set grid.width=200 --set run.max_distance=4 --set output.fields_every=40 --set loading.w_over_gamma0=2.05 ) &
 wait
+# then, after the split at 1.36, longer branches for the half-angle, and the load between 1.28 and 1.36:
+#   python validation/oscillation/kick_continue.py ROOT/ell0_H200_W1.36 ROOT/ell0_H200_W1.36_long --no-kick \
+#       --extra-distance 0.6 --set run.stop_after_split=80
+#   run ell0_H200_W1.32 $CFG --set grid.height=200 --set grid.width=200 --set model.g_delta=0.01 --set run.max_distance=4 \
+#       --set run.stop_after_split=30 --set output.fields_every=40 --set loading.w_over_gamma0=1.32
