@@ -84,6 +84,20 @@ def _snapshots(ds):
                s["phi"].values, s["ux"].values.astype(float), s["uy"].values.astype(float))
 
 
+def _plot_tip_path(ax, x, y, style="r", lw=0.9, label="tip path", jump=2.0):
+    """The tip path as a line broken where the tip jumps sideways by more than ``jump`` ξ between rows (after a
+    split the leading tip alternates between the branches: joined, the line would paint the fork solid), the
+    rows after the first jump also as dots."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if x.size == 0:
+        return
+    cut = np.flatnonzero(np.abs(np.diff(y)) > jump) + 1
+    xb, yb = np.insert(x, cut, np.nan), np.insert(y, cut, np.nan)
+    ax.plot(xb, yb, style + "-", lw=lw, label=label if cut.size == 0 else f"{label} (after the split: each row's leading tip)")
+    if cut.size:
+        ax.plot(x[cut[0]:], y[cut[0]:], style + ".", ms=1.5)
+
+
 def phi_figure(snap, ts, out: Path, title: str) -> None:
     plt = _plt()
     t, x, y, phi, _, _ = snap
@@ -92,7 +106,7 @@ def phi_figure(snap, ts, out: Path, title: str) -> None:
     im = ax.pcolormesh(x, y, phi, shading="auto", cmap="gray", vmin=0, vmax=1)
     if ts is not None:
         m = np.asarray(ts["t"], float) <= t + 1e-9
-        ax.plot(np.asarray(ts["x_tip"])[m], np.asarray(ts["y_tip"])[m], "r-", lw=0.8, label="tip path (to this time)")
+        _plot_tip_path(ax, np.asarray(ts["x_tip"])[m], np.asarray(ts["y_tip"])[m], lw=0.8, label="tip path (to this time)")
         ax.legend(loc="upper left", fontsize=8)
     ax.set_aspect("equal")
     ax.set(xlabel="x/ξ (lab frame)", ylabel="y/ξ", xlim=(x[0], x[-1]))
@@ -157,7 +171,7 @@ def crack_path_figure(snaps, ts, out: Path, title: str) -> None:
             ymax = max(ymax, float(np.max(np.abs(ln[:, 1]))))
     if ts is not None:
         for ax in axes:
-            ax.plot(ts["x_tip"], ts["y_tip"], "r-", lw=0.9, label="tip path")
+            _plot_tip_path(ax, ts["x_tip"], ts["y_tip"])
     H = float(snaps[-1][2][-1] - snaps[-1][2][0]) if snaps else 1.0
     axes[0].set_aspect("equal")
     axes[0].set(ylim=(-H / 2, H / 2), ylabel="y/ξ")
@@ -244,7 +258,7 @@ def tip_path_figure(ts, path_info, out: Path, title=""):
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 3.2))
     x, y = np.asarray(ts["x_tip"], float), np.asarray(ts["y_tip"], float)
-    ax.plot(x, y, "k-", lw=1.0, label="tip path")
+    _plot_tip_path(ax, x, y, style="k", lw=1.0)
     txt = "not oscillating"
     if path_info.get("oscillating"):
         txt = (f"λ = {path_info['wavelength']:.3g} ξ, A = {path_info['amplitude']:.3g} ξ, "
