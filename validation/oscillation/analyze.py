@@ -371,7 +371,8 @@ def main(argv) -> int:
     drawable = [r for r in results if r.get("_series") is not None]
     recorded_only = [r for r in results if r.get("_series") is None]
     results = drawable
-    h200 = [r for r in results if r["height"] == 200 and r["energy"] == "linear"]
+    h200 = sorted([r for r in results if r["height"] == 200 and r["energy"] == "linear"],
+                  key=lambda r: (r["w_over_gamma0"], r["g_delta"], r["run"]))
     ell0_scan = sorted([r for r in results if r["energy"] == "linear" and not r.get("kick") and r["noise"] <= 1e-6
                         and r["w_over_gamma0"] == 1.16],
                        key=lambda r: (r["g_delta"], r["height"]))
