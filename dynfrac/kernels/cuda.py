@@ -55,8 +55,7 @@ from .cache import kernel_module
 from .common import Boundaries, Grid, State, StepperBase
 
 try:  # the simulator must be chosen (NUMBA_ENABLE_CUDASIM=1) before this import
-    import numba
-    from numba import cuda  # module global: the simulator swaps it inside kernels
+    from numba import cuda  # device arrays and availability (the kernels are in cuda_kernels.py)
     _IMPORT_ERROR: Exception | None = None
 except Exception as exc:  # pragma: no cover - depends on the installation
     cuda = None

@@ -372,7 +372,6 @@ def find_band(rmin, band):
 def prepare(s0, cst, band, enode, a, b):
     """On the band: e at the nodes from u_n → enode; φ_n of rows ja − 1 … jb → a and b."""
     i, j = cuda.grid(2)
-    ny = s0.shape[1]
     nx = s0.shape[2]
     ja = band[0]
     jb = band[1]
