@@ -269,6 +269,10 @@ def figure_overview(results: list[dict], path: Path, title: str, keys) -> None:
     axes[0].legend(fontsize=7, loc="lower right")
     axes[1].set(xlabel="$x_{tip}$, lab frame (ξ)", ylabel="δy (ξ): $y_{tip}$ − 60ξ running median")
     axes[1].legend(fontsize=7)
+    from matplotlib.ticker import LogFormatterSciNotation, LogLocator
+    # minor ticks at 2 and 5 only: over a narrow range matplotlib labels every minor tick, overlapping
+    axes[2].yaxis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
+    axes[2].yaxis.set_minor_formatter(LogFormatterSciNotation(labelOnlyBase=False, minor_thresholds=(2, 1)))
     axes[2].set(xlabel="$x_{tip}$, lab frame (ξ)",
                 ylabel="A(x): envelope of the 5–40ξ band (ξ)",
                 title="dotted: each run's noise floor, estimated from the path's 0.5–2ξ band", )
@@ -384,7 +388,9 @@ def main(argv) -> int:
         figure_overview(h200, HERE / f"h200_ell0{'_' + tag if tag else ''}.png", "ℓ = 0 (linear), modified degradation, W = H = 200ξ, β = 0.28",
                         ("w_over_gamma0", "g_delta", "noise"))
     if ell0_scan:
-        figure_overview(ell0_scan, HERE / f"size_scan_ell0{'_' + tag if tag else ''}.png", "ℓ = 0, modified, W/Γ0 = 1.16, W = H: the size scan",
+        partial = " (only the runs with a recorded series)" if recorded_only else ""
+        figure_overview(ell0_scan, HERE / f"size_scan_ell0{'_' + tag if tag else ''}.png",
+                        "ℓ = 0, modified, W/Γ0 = 1.16, W = H: the size scan" + partial,
                         ("height", "g_delta"))
     if kkl:
         figure_overview(kkl, HERE / f"size_scan_kkl{'_' + tag if tag else ''}.png", "KKL neo-Hookean, W/Γ0 = 2.5, W = 2H: the size scan",
