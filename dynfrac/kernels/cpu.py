@@ -141,6 +141,8 @@ class CpuStepper(StepperBase):
             n += sum(a.nbytes for a in self._spare.values())
         if self._scratch is not None:
             n += sum(a.nbytes for a in self._scratch)
+        if getattr(self, "_band", None) is not None:
+            n += sum(a.nbytes for a in self._band)
         return n + 2 * self.damping.nbytes  # η and, during a step, η/Δ²
 
     def _swap(self, s: State, sp: dict) -> None:
@@ -148,28 +150,22 @@ class CpuStepper(StepperBase):
         sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"] = s.phi, s.ux, s.uy, s.vx, s.vy
         s.phi, s.ux, s.uy, s.vx, s.vy = new
 
-    def _substeps(self, s: State, ja: int, jb: int, second: bool):
-        """φ_{c+1} on the band [ja, jb) by ``phi_substeps`` forward-Euler sub-steps with u_c, v_c frozen:
-        returns rows ja − 1 … jb of it."""
-        c = self.const
-        k_ = self.kernels
+    def _band_work(self, s: State, ja: int, jb: int, second: bool):
+        """The first k − 1 of the ``phi_substeps`` = k forward-Euler φ sub-steps of the band [ja, jb), u_c
+        and v_c frozen (``_phi_band``; the sweep takes the k-th): returns (node rows ja − 1 … jb of φ after
+        them, the band's element rows stored for the sweep)."""
         nb, nx = jb - ja, s.phi.shape[1]
         key = (nb, nx, s.dtype)
         if getattr(self, "_band_key", None) != key:
             self._band_key = key
             self._band = (np.empty((nb, nx)), np.empty((nb, nx), s.dtype), np.empty((nb, nx), s.dtype),
-                          np.empty((nb + 2, nx), s.dtype), np.empty((nb + 2, nx), s.dtype))
-        be, bvx, bvy, a, b = self._band
-        k_._phi_prepare(s.phi, s.ux, s.uy, s.vx, s.vy, ja, jb, self._cst, second, min(self.nblocks, nb),
-                        self._buffers(s)[1][0], be, bvx, bvy)
-        a[...] = s.phi[ja - 1:jb + 1]
-        b[0], b[-1] = a[0], a[-1]
-        k = self.phi_substeps
-        chidt = c.chi * c.dt / k
-        for _ in range(k):
-            k_._phi_substep(a, b, be, bvx, bvy, self._cst, chidt)
-            a, b = b, a
-        return a
+                          np.empty((5, nb + 1, nx), s.dtype), np.empty((nb + 2, nx), s.dtype),
+                          np.empty((nb + 2, nx), s.dtype))
+        be, bvx, bvy, bq, wa, wb = self._band
+        out = self.kernels._phi_band(s.phi, s.ux, s.uy, s.vx, s.vy, ja, jb, self._cst, second,
+                                     min(self.nblocks, nb), self._buffers(s)[1][0], be, bvx, bvy, bq, wa, wb,
+                                     self.phi_substeps - 1)
+        return out, bq
 
     def step(self, s: State, nsteps: int = 1) -> State:
         """Advance ``s`` by ``nsteps`` steps in place (its φ, u, v arrays are swapped with the
@@ -185,19 +181,20 @@ class CpuStepper(StepperBase):
         etas, spans = self._damping_terms()
         ny, nx = s.phi.shape
         rmin = np.min(s.phi, axis=1).astype(np.float64)  # then kept up to date by the sweeps
-        none = np.zeros((1, nx), s.dtype)
+        none, none_q = np.zeros((1, nx), s.dtype), np.zeros((5, 1, nx), s.dtype)
         done = 0
         try:
             for n in range(nsteps):
-                ja, jb, sub = 0, 0, none
+                ja, jb, sub, bq = 0, 0, none, none_q
                 if self.phi_substeps > 1:
                     band = band_from_row_minima(rmin)
                     if band is not None:
                         ja, jb = band
-                        sub = self._substeps(s, ja, jb, n > 0)
+                        sub, bq = self._band_work(s, ja, jb, n > 0)
                 k_._sweep(s.phi, s.ux, s.uy, s.vx, s.vy, s.ax, s.ay,
-                       sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"], etas, spans, self._cst, n > 0,
-                       self.nblocks, scr, scr_s, red, ja, jb, sub, rmin, self.phi_substeps > 1)
+                          sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"], etas, spans, self._cst, n > 0,
+                          self.nblocks, scr, scr_s, red, ja, jb, sub, rmin, self.phi_substeps > 1, bq,
+                          self.phi_substeps)
                 self._swap(s, sp)
                 s.dissipated += float(red.sum()) * h2
                 s.step += 1

@@ -154,30 +154,38 @@ def _damping_span(vs, rl, rc, ru, etas, a, b, sc, sl):
 
 @numba.njit(**_HELP)
 def _phi_row(phi0, r, sc, el, eu, vs, rv, dst, rd, sgl, sg2, sif2, srf, sge, left, right,
-             kappa, chidt, e_c, g_delta, ih2, idt, inv, ja, jb, sub, sub_on):
+             kappa, chidt, e_c, g_delta, ih2, idt, inv, ja, jb, sub, sub_on, chidt_k):
     """φ_{c+1} on node row r → dst[rd] (stored precision), and g, 1/f, rate/f of it → sc rows;
     also g_e/(2Δ) of element row r−1 → sc[sge] (node row r−1's g in sc[sgl]) and the local part of the
     released energy, −Δg e − Δw e_c + ½|v|² f0 (f − f0)/f (``reference.booked_dissipation``) → sc[_GR].
-    Rows of the sub-stepped band [ja, jb) take φ_{c+1} from ``sub`` (row r − ja + 1, see ``_phi_substep``);
-    with ``sub_on`` the rows outside it take one step without the κ∇²φ term (``reference.phi_band``)."""
+    Rows of the sub-stepped band [ja, jb) take the band's last sub-step here (χΔt/k = ``chidt_k``) from
+    ``sub``, which holds the k − 1 earlier ones (row r − ja + 1, see ``_phi_band``); with ``sub_on`` the
+    rows outside it take one step without the κ∇²φ term (``reference.phi_band``)."""
     nx = phi0.shape[1]
     ginv = 0.25 * inv
     gprev = 0.0
     inband = r >= ja and r < jb
-    rb = r - ja + 1 if inband else 0
-    kap = 0.0 if (sub_on and not inband) else kappa
+    if inband:  # the last sub-step: from the band's φ after k − 1 of them, with κ∇²φ
+        src, rs, kap, cdt = sub, r - ja + 1, kappa, chidt_k
+    else:
+        src, rs, kap, cdt = phi0, r, 0.0 if sub_on else kappa, chidt
     for i in range(1, nx - 1):
-        p = np.float64(phi0[r, i])
-        g0, dg0, w0, dw0 = degr_fn(p)
+        p0 = np.float64(phi0[r, i])
+        g0, dg0, w0, dw0 = degr_fn(p0)
         f0, df0 = kin_fn(g0, dg0, g_delta)
+        if inband:
+            p = np.float64(src[rs, i])
+            gs, dgs, ws, dws = degr_fn(p)
+            fs, dfs = kin_fn(gs, dgs, g_delta)
+        else:
+            p, dgs, dws, dfs = p0, dg0, dw0, df0
         e_node = 0.25 * (sc[el, i - 1] + sc[el, i] + sc[eu, i - 1] + sc[eu, i])
-        lap = (np.float64(phi0[r, i + 1]) + np.float64(phi0[r, i - 1]) + np.float64(phi0[r + 1, i])
-               + np.float64(phi0[r - 1, i]) - 4.0 * p) * ih2
+        lap = (np.float64(src[rs, i + 1]) + np.float64(src[rs, i - 1]) + np.float64(src[rs + 1, i])
+               + np.float64(src[rs - 1, i]) - 4.0 * p) * ih2
         vx = np.float64(vs[_VX + rv, i])
         vy = np.float64(vs[_VY + rv, i])
         v2 = vx * vx + vy * vy
-        pn = phi_euler(p, chidt, phi_rate(kap, lap, dg0, e_node, dw0, e_c, df0, v2))
-        dst[rd, i] = sub[rb, i] if inband else pn
+        dst[rd, i] = phi_euler(p, cdt, phi_rate(kap, lap, dgs, e_node, dws, e_c, dfs, v2))
         g, dg, w, dw = degr_fn(np.float64(dst[rd, i]))
         f, df = kin_fn(g, dg, g_delta)
         fi = 1.0 / f
@@ -281,11 +289,13 @@ def _copy_row(src, r, dst, rd):
 @numba.njit(**_OPTS)
 def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
            phi1, ux1, uy1, vx1, vy1,
-           etas, spans, cst, second, nblocks, scratch, scratch_s, red, ja, jb, sub, rmin, sub_on):
+           etas, spans, cst, second, nblocks, scratch, scratch_s, red, ja, jb, sub, rmin, sub_on, bq, k_sub):
     """One sweep: (φ_c, u_c, v_c partial if ``second`` else complete, a_{c−1})
     → (φ_{c+1}, u_{c+1}, v_{c+1} partial, a_c in place); red[r] = the energy row r's φ update released
-    (``_booked_row``, Δ² aside); rmin[r] = min_row φ_{c+1}. Node rows [ja, jb) take φ_{c+1} from ``sub``
-    (``CpuStepper._substeps``). ``cst``: the step's scalars (``StepConstants.array``)."""
+    (``_booked_row``, Δ² aside); rmin[r] = min_row φ_{c+1}. Node rows [ja, jb) take the last of their
+    ``k_sub`` φ sub-steps from ``sub`` (the first k − 1 taken by ``_phi_band``), and their element rows
+    [ja − 1, jb) are loaded from ``bq`` (which ``_phi_band`` filled) instead of evaluated again.
+    ``cst``: the step's scalars (``StepConstants.array``)."""
     dt, h, kappa, chi, e_c, g_delta, j_min = cst[0], cst[1], cst[2], cst[3], cst[4], cst[5], cst[6]
     left, right = int(cst[7]), int(cst[8])
     ny, nx = phi0.shape
@@ -293,11 +303,13 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
     inv = 0.5 / h
     ih2 = 1.0 / (h * h)
     chidt = chi * dt
+    chidt_k = chidt / k_sub
     idt = 1.0 / dt
     dt6 = dt * dt / 6.0
     dt12 = dt / 12.0
     c5 = 5.0 * dt / 12.0
     hk = 0.5 * kappa * ih2
+    ea = ja - 1 if sub_on else ny  # element rows [ea, jb) come from bq
     for b in prange(nblocks):
         if b == 0:
             for src, dst in ((phi0, phi1), (ux0, ux1), (uy0, uy1), (vx0, vx1), (vy0, vy1)):
@@ -321,14 +333,21 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
         if j0 - 2 >= 0:
             m = j0 - 2
             _g_row(phi0, m, g_delta, sc, _G1 + m % 2, _IF1 + m % 2, c5)
-            _elem_row(ux0, uy0, phi0, m, inv, j_min, g_delta, c5, sc,
-                      _E + m % 2, _Q + 4 * (m % 3), _G1 + m % 2, _G1 + (m + 1) % 2, _IF1 + (m + 1) % 2,
-                      _GE1 + m % 2, True, True)
+            if m >= ea and m < jb:
+                _load_elem_row(bq, m - ea, phi0, m, inv, g_delta, c5, sc, _E + m % 2, _Q + 4 * (m % 3),
+                               _G1 + m % 2, _G1 + (m + 1) % 2, _IF1 + (m + 1) % 2, _GE1 + m % 2)
+            else:
+                _elem_row(ux0, uy0, phi0, m, inv, j_min, g_delta, c5, sc,
+                          _E + m % 2, _Q + 4 * (m % 3), _G1 + m % 2, _G1 + (m + 1) % 2, _IF1 + (m + 1) % 2,
+                          _GE1 + m % 2, True, True)
         else:
             _g_row(phi0, 0, g_delta, sc, _G1, _IF1, c5)
         for k in range(j0 - 1, j1 + 1):
             # 1. e, P⁰ of element row k, g(φ_c) on node row k+1, g_e(φ_c) of element row k
-            if k <= ny - 2:
+            if k >= ea and k < jb:
+                _load_elem_row(bq, k - ea, phi0, k, inv, g_delta, c5, sc, _E + k % 2, _Q + 4 * (k % 3),
+                               _G1 + k % 2, _G1 + (k + 1) % 2, _IF1 + (k + 1) % 2, _GE1 + k % 2)
+            elif k <= ny - 2:
                 _elem_row(ux0, uy0, phi0, k, inv, j_min, g_delta, c5,
                           sc, _E + k % 2, _Q + 4 * (k % 3), _G1 + k % 2, _G1 + (k + 1) % 2, _IF1 + (k + 1) % 2,
                           _GE1 + k % 2, True, True)
@@ -352,7 +371,7 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
                 # that ring slot is overwritten at k = j0 + 1 before the first force reads it)
                 _phi_row(phi0, k, sc, _E + ql, _E + q, ss, rv, dst, rd, _G2 + ql, _G2 + q,
                          _IF2 + q, _RF + q, _GE2 + ql, left, right, kappa, chidt, e_c, g_delta, ih2, idt, inv,
-                         ja, jb, sub, sub_on)
+                         ja, jb, sub, sub_on, chidt_k)
                 if own:
                     # φ_{c+1} of row k − 1: this block's (phi1), the halo row (ss[_PH]) or a held row (φ_c)
                     b1, rb = (phi1, k - 1) if k - 1 >= j0 else ((ss, _PH) if k - 1 >= 1 else (phi0, 0))
@@ -397,17 +416,62 @@ def _finish(phi, ux, uy, vx, vy, cst, nblocks, scratch):
                             _GE1 + j % 2, _IF1 + j % 2, vx, j, vy, j, left, right)
 
 
+@numba.njit(**_HELP)
+def _store_elem_row(sc, se, sq, bq, lm):
+    """Element row quantities e (sc[se]) and Q (sc[sq:sq+4]) → band store bq[0:5, lm] (``_phi_band``)."""
+    for i in range(bq.shape[2] - 1):
+        bq[0, lm, i] = sc[se, i]
+        bq[1, lm, i] = sc[sq, i]
+        bq[2, lm, i] = sc[sq + 1, i]
+        bq[3, lm, i] = sc[sq + 2, i]
+        bq[4, lm, i] = sc[sq + 3, i]
+
+
+@numba.njit(**_HELP)
+def _load_elem_row(bq, lm, phi, m, inv, g_delta, c5, out, se, sq, sga, sgb, sif, sge):
+    """``_elem_row`` (energy and degradation on) for an element row that ``_phi_band`` evaluated and
+    stored in bq[:, lm]: e and Q copied from there (bitwise what ``_elem_row`` would compute), the
+    degradation part of node row m + 1 computed as there."""
+    ne = phi.shape[1] - 1
+    ginv = 0.25 * inv
+    r = m + 1
+    g, dg, w, dw = degr_fn(np.float64(phi[r, 0]))
+    f, df = kin_fn(g, dg, g_delta)
+    out[sgb, 0] = g
+    out[sif, 0] = c5 / f
+    gprev = g
+    for i in range(ne):
+        out[se, i] = bq[0, lm, i]
+        out[sq, i] = bq[1, lm, i]
+        out[sq + 1, i] = bq[2, lm, i]
+        out[sq + 2, i] = bq[3, lm, i]
+        out[sq + 3, i] = bq[4, lm, i]
+        g, dg, w, dw = degr_fn(np.float64(phi[r, i + 1]))
+        f, df = kin_fn(g, dg, g_delta)
+        out[sgb, i + 1] = g
+        out[sif, i + 1] = c5 / f
+        out[sge, i] = ginv * (out[sga, i] + out[sga, i + 1] + gprev + g)
+        gprev = g
+
+
 @numba.njit(**_OPTS)
-def _phi_prepare(phi, ux, uy, vx, vy, ja, jb, cst, second, nblocks, scratch, be, bvx, bvy):
-    """Frozen inputs of the φ sub-steps on the band [ja, jb): e at the nodes (mean of the four elements'
-    e(F(u_c))) → be, and v_c complete (the partial Beeman sum finished as in ``_finish`` when ``second``)
-    → bvx, bvy; band row r is row r − ja of these arrays."""
-    dt, h, g_delta, j_min = cst[0], cst[1], cst[5], cst[6]
+def _phi_band(phi, ux, uy, vx, vy, ja, jb, cst, second, nblocks, scratch, be, bvx, bvy, bq, wa, wb, nsub):
+    """The first ``nsub`` (= k − 1) of the k forward-Euler φ sub-steps of the band [ja, jb), u_c and v_c
+    frozen (the k-th is taken by ``_sweep``'s ``_phi_row``). Their frozen inputs first: e at the nodes
+    (mean of the four elements' e(F(u_c))) → be, v_c complete (the partial Beeman sum finished as in
+    ``_finish`` when ``second``) → bvx, bvy (band row r is row r − ja of these), and each element row
+    m ∈ [ja − 1, jb) evaluated on the way (e, Q) → bq[:, m − ja + 1], which ``_sweep`` loads instead of
+    evaluating it again. wa, wb: the sub-steps' ping-pong arrays, node rows ja − 1 … jb (the first and
+    last held at φ_c); returns the one that holds the result (wa when ``nsub`` = 0). (The energy released
+    is booked once per step, from φ_c and φ_{c+1}, by ``_booked_row``: the sub-steps' changes telescope.)"""
+    dt, h, kappa, chi, e_c, g_delta, j_min = cst[0], cst[1], cst[2], cst[3], cst[4], cst[5], cst[6]
     left, right = int(cst[7]), int(cst[8])
     nx = phi.shape[1]
     n = jb - ja
     inv = 0.5 / h
+    ih2 = 1.0 / (h * h)
     c5 = 5.0 * dt / 12.0
+    chidt = chi * dt / (nsub + 1)
     for b in prange(nblocks):
         r0 = ja + (b * n) // nblocks
         r1 = ja + ((b + 1) * n) // nblocks
@@ -418,9 +482,15 @@ def _phi_prepare(phi, ux, uy, vx, vy, ja, jb, cst, second, nblocks, scratch, be,
         _g_row(phi, m, g_delta, sc, _G1 + m % 2, _IF1 + m % 2, c5)
         _elem_row(ux, uy, phi, m, inv, j_min, g_delta, c5, sc, _E + m % 2,
                   _Q + 4 * (m % 3), _G1 + m % 2, _G1 + (m + 1) % 2, _IF1 + (m + 1) % 2, _GE1 + m % 2, True, True)
+        if b == 0:
+            _store_elem_row(sc, _E + m % 2, _Q + 4 * (m % 3), bq, 0)
+        # φ_c of node rows ja − 1 … jb → wa (each row by one block)
+        for r in range(r0 - 1 if b == 0 else r0, r1 + 1 if r1 == jb else r1):
+            _copy_row(phi, r, wa, r - ja + 1)
         for r in range(r0, r1):
             _elem_row(ux, uy, phi, r, inv, j_min, g_delta, c5, sc, _E + r % 2,
                       _Q + 4 * (r % 3), _G1 + r % 2, _G1 + (r + 1) % 2, _IF1 + (r + 1) % 2, _GE1 + r % 2, True, True)
+            _store_elem_row(sc, _E + r % 2, _Q + 4 * (r % 3), bq, r - ja + 1)
             el, eu = _E + (r - 1) % 2, _E + r % 2
             lr = r - ja
             for i in range(1, nx - 1):
@@ -431,26 +501,22 @@ def _phi_prepare(phi, ux, uy, vx, vy, ja, jb, cst, second, nblocks, scratch, be,
             else:
                 _copy_row(vx, r, bvx, lr)
                 _copy_row(vy, r, bvy, lr)
-
-
-@numba.njit(**_OPTS)
-def _phi_substep(src, dst, be, bvx, bvy, cst, chidt):
-    """One forward-Euler φ sub-step (irreversibility, φ ≥ 0) on the band: src, dst hold node rows
-    ja − 1 … jb (the first and last are held at φ_c). (The energy released is booked once per step, from
-    φ_c and φ_{c+1}, by ``_booked_row``: the sub-steps' exact changes telescope.) ``chidt`` = χΔt/k."""
-    h, kappa, e_c, g_delta = cst[1], cst[2], cst[4], cst[5]
-    left, right = int(cst[7]), int(cst[8])
-    ih2 = 1.0 / (h * h)
-    nb, nx = src.shape[0] - 2, src.shape[1]
-    for lr in prange(1, nb + 1):
-        for i in range(1, nx - 1):
-            p = np.float64(src[lr, i])
-            g0, dg0, w0, dw0 = degr_fn(p)
-            f0, df0 = kin_fn(g0, dg0, g_delta)
-            lap = (np.float64(src[lr, i + 1]) + np.float64(src[lr, i - 1]) + np.float64(src[lr + 1, i])
-                   + np.float64(src[lr - 1, i]) - 4.0 * p) * ih2
-            vx = np.float64(bvx[lr - 1, i])
-            vy = np.float64(bvy[lr - 1, i])
-            dst[lr, i] = phi_euler(p, chidt, phi_rate(kappa, lap, dg0, be[lr - 1, i], dw0, e_c, df0, vx * vx + vy * vy))
-        dst[lr, 0] = column_rule(left == MIRROR, dst[lr, 1], src[lr, 0])
-        dst[lr, nx - 1] = column_rule(right == MIRROR, dst[lr, nx - 2], src[lr, nx - 1])
+    _copy_row(wa, 0, wb, 0)
+    _copy_row(wa, n + 1, wb, n + 1)
+    src, dst = wa, wb
+    for _ in range(nsub):
+        for lr in prange(1, n + 1):
+            for i in range(1, nx - 1):
+                p = np.float64(src[lr, i])
+                g0, dg0, w0, dw0 = degr_fn(p)
+                f0, df0 = kin_fn(g0, dg0, g_delta)
+                lap = (np.float64(src[lr, i + 1]) + np.float64(src[lr, i - 1]) + np.float64(src[lr + 1, i])
+                       + np.float64(src[lr - 1, i]) - 4.0 * p) * ih2
+                wx = np.float64(bvx[lr - 1, i])
+                wy = np.float64(bvy[lr - 1, i])
+                dst[lr, i] = phi_euler(p, chidt, phi_rate(kappa, lap, dg0, be[lr - 1, i], dw0, e_c, df0,
+                                                          wx * wx + wy * wy))
+            dst[lr, 0] = column_rule(left == MIRROR, dst[lr, 1], src[lr, 0])
+            dst[lr, nx - 1] = column_rule(right == MIRROR, dst[lr, nx - 2], src[lr, nx - 1])
+        src, dst = dst, src
+    return src
