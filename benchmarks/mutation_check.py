@@ -51,6 +51,8 @@ T_AGREE_NH = ("tests/kernels/test_backend_agreement.py::"
               "test_cpu_matches_reference_float64[neo-hookean-kkl-g_delta-mirror-fixed]")
 T_AGREE_SUB = ("tests/kernels/test_backend_agreement.py::"
                "test_cpu_matches_reference_with_phi_substeps")
+T_AGREE_LAG = ("tests/kernels/test_backend_agreement.py::"
+               "test_cpu_substeps_in_the_sweep_match_reference_for_any_blocks")
 T_OVERSHOOT = "tests/kernels/test_backend_agreement.py::test_phase_field_never_overshoots_below_zero"
 T_AGREE = "tests/kernels/test_backend_agreement.py"
 # reference-only (no fused-kernel compile): one step read back against finite differences of the discrete
@@ -219,6 +221,16 @@ MUTANTS: list[Mutant] = [
            "    return held if mirror else interior",
            "mirror and fixed column rules swapped (all backends)",
            [T_AGREE_ONE, f"{T_ENERGY_ID}::test_phase_field_never_increases"]),
+    Mutant("M27", "core", "dynfrac/kernels/cpu_kernels.py",
+           "                if r >= ja and r < jb and (k0 <= ja or r >= k0 + s - 1):",
+           "                if r >= ja and r < jb and r >= k0 + s - 1:",
+           "cpu sweep: the band's sub-steps skip rows a block starting at the band needs (lag ≥ 3)",
+           [T_AGREE_LAG]),
+    Mutant("M28", "core", "dynfrac/kernels/cpu_kernels.py",
+           "            k0 = max(ja, j0 - 1 - lag)",
+           "            k0 = max(ja, j0 - lag)",
+           "cpu sweep: a block starts one row too late where the band crosses its lower edge",
+           [T_AGREE_LAG]),
     # ---------------------------------------------------------------- known: the known-answer test alone
     Mutant("K01", "known", "dynfrac/model/parameters.py",
            "        return 1.0 / (2.0 * self.tau * self._ec)",
@@ -274,9 +286,9 @@ MUTANTS: list[Mutant] = [
            "light-mass limit 10 % too large",
            [f"{T_PARAMS}::test_light_mass_limit_binds_for_small_g_delta"]),
     Mutant("D09", "diag", "dynfrac/kernels/cpu_kernels.py",
-           "        pn = phi_euler(p, chidt, phi_rate(kap, lap, dg0, e_node, dw0, e_c, df0, v2))",
-           "        pn = p + chidt * phi_rate(kap, lap, dg0, e_node, dw0, e_c, df0, v2)",
-           "cpu backend: irreversibility and φ ≥ 0 clamps dropped (one-step path)",
+           "        dst[rd, i] = phi_euler(p, chidt, phi_rate(kap, lap, dgs, e_node, dws, e_c, dfs, v2))",
+           "        dst[rd, i] = p + chidt * phi_rate(kap, lap, dgs, e_node, dws, e_c, dfs, v2)",
+           "cpu backend: irreversibility and φ ≥ 0 clamps dropped (the sweep's φ step)",
            [f"{T_OVERSHOOT}[cpu]"]),
 ]
 
@@ -482,7 +494,7 @@ def write_report(results: list[dict], out_json: Path, out_md: Path, meta: dict) 
              "Script: `benchmarks/mutation_check.py` (hand-written mutants, each applied alone to a temporary copy of",
              "`dynfrac/`; the checkout is never edited). Numbers: `validation/mutation.json`.", "",
              f"- run: {meta['date']}, {meta['machine']}; total wall {meta['total_wall_s']:.0f} s",
-             f"- **core** (dynfrac/model/*, dynfrac/kernels/reference.py, stencil.py, operators.py): **{score(core)['killed']}/{len(core)} "
+             f"- **core** (dynfrac/model/*, dynfrac/kernels/reference.py, stencil.py, operators.py, the cpu sweep's sub-step lag): **{score(core)['killed']}/{len(core)} "
              f"killed**, {score(core)['survived']} survived, {score(core)['error']} errors",
              f"- **diag** (wrong implementations the replaced tests of item 5 must catch): "
              f"{score(diag)['killed']}/{len(diag)} killed, {score(diag)['survived']} survived",

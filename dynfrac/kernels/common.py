@@ -29,7 +29,8 @@ PHI_BAND_TOL = 1e-4
 def band_from_row_minima(rmin) -> tuple[int, int] | None:
     """The sub-stepped node rows [ja, jb) from the per-row minima of φ: every interior row within one row
     of a row whose minimum is below 1 − PHI_BAND_TOL (one enclosing range); None when there is none.
-    (The same rule in every backend: ``reference.phi_band``, ``cpu``, the ``cuda`` kernel ``find_band``.)"""
+    (The same rule in every backend: ``reference.phi_band``, the ``cpu`` sweep's ``_band_rows``, the ``cuda`` kernel
+    ``find_band``.)"""
     damaged = np.flatnonzero(np.asarray(rmin) < 1.0 - PHI_BAND_TOL)
     if damaged.size == 0:
         return None

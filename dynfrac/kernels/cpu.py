@@ -21,6 +21,17 @@ rows upwards, a block, at row k,
 4. on node row k−1: the first force, a_{n+1}, u_{n+2} and the partial Beeman
    sum of v_{n+2} (v_{n+1} + (5(ã − ∇·P_{n+2}/f) + 8a_{n+1} − a_n)Δt/12).
 
+With k > 1 φ sub-steps on the damaged band (``reference.phi_band``), the
+sweep takes them itself: at row k it takes sub-step s of node row k − s + 1
+(from sub-step s − 1 of rows k − s … k − s + 2, kept in rings of three rows
+per sub-step, with e and v_c of the row still in their rings), so stages 3
+and 4 run L = k − 1 rows behind stages 1 and 2; the rings of Q, e and v_c are
+L rows deeper. A block whose lower edge the band crosses starts up to L rows
+early, and each block evaluates the band's rows up to L above its upper edge
+(its halo grows by L rows only where the band is). No separate pass over the
+band, no extra launch: the band's extra cost is the k − 1 sub-steps' own
+arithmetic on rows already in cache.
+
 Each stage is one loop over a row, vectorised by LLVM (no branches but
 selects). Row quantities live in small per-block ring buffers of whole rows
 (padded so that rows do not share L1 sets), in the storage precision, so each
@@ -52,7 +63,7 @@ exits keep LLVM from vectorising the loops that call them) and inlined; the
 arithmetic, and so every result, is that of the reference.
 
 Memory: 12 fields per node (96 B/node in float64: the 7 state fields and 5
-spare buffers) plus 37 padded rows per block.
+spare buffers) plus 38 + 10 L padded rows per block (``scratch_rows``).
 """
 from __future__ import annotations
 
@@ -61,8 +72,8 @@ import numpy as np
 
 from ..model import ModelParameters
 from .cache import kernel_module
-from .common import Boundaries, Grid, State, StepperBase, band_from_row_minima
-from .cpu_kernels import _NR, _NRS
+from .common import Boundaries, Grid, State, StepperBase
+from .cpu_kernels import scratch_rows
 
 def _nonzero_spans(eta: np.ndarray) -> np.ndarray:
     """Column spans [a, b) of interior columns (1 … nx−2) where η ≠ 0, shape (m, 2)."""
@@ -82,10 +93,11 @@ def _row_stride(nx: int, itemsize: int) -> int:
     return lines * per_line
 
 
-def default_blocks(ny: int) -> int:
-    """Row blocks per sweep: a few per thread, each at least 16 rows."""
+def default_blocks(ny: int, lag: int = 0) -> int:
+    """Row blocks per sweep: a few per thread, each at least 16 rows and 4 sub-step lags (a block whose
+    edge the band crosses re-evaluates up to ``lag`` rows beyond it)."""
     t = numba.get_num_threads()
-    return max(1, min(2 * t, (ny - 2) // 16))
+    return max(1, min(2 * t, (ny - 2) // max(16, 4 * lag)))
 
 
 class CpuStepper(StepperBase):
@@ -102,7 +114,7 @@ class CpuStepper(StepperBase):
         self.kernels = kernel_module("cpu_kernels", energy=params.energy, degradation=params.degradation,
                                      kinetic=params.kinetic)
         self.damping = np.zeros(grid.nx) if damping is None else damping
-        self.nblocks = nblocks or default_blocks(grid.ny)
+        self.nblocks = nblocks or default_blocks(grid.ny, self.phi_substeps - 1)
         self._spare: dict | None = None
         self._scratch: tuple | None = None
 
@@ -130,7 +142,8 @@ class CpuStepper(StepperBase):
                 or self._scratch[0].shape[2] != _row_stride(nx, s.dtype.itemsize)
                 or self._scratch[2].shape[0] != ny):
             w = _row_stride(nx, s.dtype.itemsize)
-            self._scratch = (np.empty((self.nblocks, _NR, w), s.dtype), np.empty((self.nblocks, _NRS, w), s.dtype),
+            nr, nrs = scratch_rows(self.phi_substeps - 1)
+            self._scratch = (np.zeros((self.nblocks, nr, w), s.dtype), np.zeros((self.nblocks, nrs, w), s.dtype),
                              np.zeros(ny))
         return self._spare, self._scratch
 
@@ -141,31 +154,12 @@ class CpuStepper(StepperBase):
             n += sum(a.nbytes for a in self._spare.values())
         if self._scratch is not None:
             n += sum(a.nbytes for a in self._scratch)
-        if getattr(self, "_band", None) is not None:
-            n += sum(a.nbytes for a in self._band)
         return n + 2 * self.damping.nbytes  # η and, during a step, η/Δ²
 
     def _swap(self, s: State, sp: dict) -> None:
         new = (sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"])
         sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"] = s.phi, s.ux, s.uy, s.vx, s.vy
         s.phi, s.ux, s.uy, s.vx, s.vy = new
-
-    def _band_work(self, s: State, ja: int, jb: int, second: bool):
-        """The first k − 1 of the ``phi_substeps`` = k forward-Euler φ sub-steps of the band [ja, jb), u_c
-        and v_c frozen (``_phi_band``; the sweep takes the k-th): returns (node rows ja − 1 … jb of φ after
-        them, the band's element rows stored for the sweep)."""
-        nb, nx = jb - ja, s.phi.shape[1]
-        key = (nb, nx, s.dtype)
-        if getattr(self, "_band_key", None) != key:
-            self._band_key = key
-            self._band = (np.empty((nb, nx)), np.empty((nb, nx), s.dtype), np.empty((nb, nx), s.dtype),
-                          np.empty((5, nb + 1, nx), s.dtype), np.empty((nb + 2, nx), s.dtype),
-                          np.empty((nb + 2, nx), s.dtype))
-        be, bvx, bvy, bq, wa, wb = self._band
-        out = self.kernels._phi_band(s.phi, s.ux, s.uy, s.vx, s.vy, ja, jb, self._cst, second,
-                                     min(self.nblocks, nb), self._buffers(s)[1][0], be, bvx, bvy, bq, wa, wb,
-                                     self.phi_substeps - 1)
-        return out, bq
 
     def step(self, s: State, nsteps: int = 1) -> State:
         """Advance ``s`` by ``nsteps`` steps in place (its φ, u, v arrays are swapped with the
@@ -181,20 +175,12 @@ class CpuStepper(StepperBase):
         etas, spans = self._damping_terms()
         ny, nx = s.phi.shape
         rmin = np.min(s.phi, axis=1).astype(np.float64)  # then kept up to date by the sweeps
-        none, none_q = np.zeros((1, nx), s.dtype), np.zeros((5, 1, nx), s.dtype)
         done = 0
         try:
             for n in range(nsteps):
-                ja, jb, sub, bq = 0, 0, none, none_q
-                if self.phi_substeps > 1:
-                    band = band_from_row_minima(rmin)
-                    if band is not None:
-                        ja, jb = band
-                        sub, bq = self._band_work(s, ja, jb, n > 0)
                 k_._sweep(s.phi, s.ux, s.uy, s.vx, s.vy, s.ax, s.ay,
                           sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"], etas, spans, self._cst, n > 0,
-                          self.nblocks, scr, scr_s, red, ja, jb, sub, rmin, self.phi_substeps > 1, bq,
-                          self.phi_substeps)
+                          self.nblocks, scr, scr_s, red, self.phi_substeps, rmin, self.phi_substeps > 1)
                 self._swap(s, sp)
                 s.dissipated += float(red.sum()) * h2
                 s.step += 1

@@ -13,7 +13,7 @@ import numba
 import numpy as np
 from numba import prange
 
-from .common import MIRROR
+from .common import MIRROR, PHI_BAND_TOL
 from .stencil import beeman_u, beeman_v, column_rule, corner_F, phi_euler, phi_rate, released_local
 
 #: bound in the generated module (``dynfrac.kernels.cache.kernel_module``)
@@ -23,21 +23,25 @@ _OPTS = dict(parallel=True, nogil=True, error_model="numpy")
 _HELP = dict(nogil=True, error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
 
 # --- per-block scratch rows (``scratch``, in the state's precision) ------------
-# node rows of φ_c (ring of 2): g, 5Δt/(12 f)
-_G1, _IF1 = 0, 2
-# element rows: e (ring of 2); the stress combinations Q (4 rows, ring of 3, see
-# ``_elem_row``); g_e(φ_c), g_e(φ_{c+1}) (rings of 2)
-_E, _Q, _GE1, _GE2 = 4, 6, 18, 20
-# node rows of φ_{c+1} (ring of 2): g, 1/f, (f(φ_{c+1}) − f(φ_c))/(Δt f(φ_{c+1}))
-_G2, _IF2, _RF = 22, 24, 26
+# L = the step's sub-step lag (k − 1 with k φ sub-steps on a band, else 0); rings of depth given in brackets.
+# node rows of φ_c [2]: g, 5Δt/(12 f); element rows: g_e(φ_c), g_e(φ_{c+1}) [2]
+_G1, _IF1, _GE1, _GE2 = 0, 2, 4, 6
+# node rows of φ_{c+1} [2]: g, 1/f, (f(φ_{c+1}) − f(φ_c))/(Δt f(φ_{c+1}))
+_G2, _IF2, _RF = 8, 10, 12
 # node row: η∇²v_c (x, y); the local part of the energy the φ update of the row just updated released
 # (``_phi_row``, summed with the gradient part by ``_booked_row``)
-_LX, _LY, _GR = 28, 29, 30
-_NR = 31
+_LX, _LY, _GR = 14, 15, 16
+# element rows: the stress combinations Q [L + 3] (4 rows each, see ``_elem_row``) from _Q, then e [L + 2]
+_Q = 17
 # --- per-block scratch rows (``scratch_s``, in the state's precision) ----------
-# φ_{c+1} of a halo row; complete v_c (rings of 3)
-_PH, _VX, _VY = 0, 1, 4
-_NRS = 7
+# φ_{c+1} of a halo row; from _VX: complete v_c, x then y [L + 3 each]; then the band's φ after
+# sub-step s = 1 … L [3 each]
+_PH, _VX = 0, 1
+
+
+def scratch_rows(lag: int) -> tuple[int, int]:
+    """Rows of ``scratch`` and ``scratch_s`` per block for sub-step lags up to ``lag``."""
+    return _Q + 4 * (lag + 3) + lag + 2, _VX + 2 * (lag + 3) + 3 * lag
 
 
 # --- row stages ---------------------------------------------------------------
@@ -133,14 +137,14 @@ def _complete_v(vpx, vpy, r, s, ql, qu, gl, gu, sif, wx, rw, wy, rwy, left, righ
 
 
 @numba.njit(**_HELP)
-def _damping_row(vs, rl, rc, ru, etas, spans, sc, slx, sly):
-    """η∇²v on the node row held in ring slot rc of vs (rl below, ru above) → sc[slx], sc[sly];
-    ``etas`` is η/Δ² per column, evaluated on the column spans [a, b) of ``spans`` only
-    (those with η ≠ 0; the rows hold zeros elsewhere)."""
+def _damping_row(vs, vxo, vyo, rl, rc, ru, etas, spans, sc, slx, sly):
+    """η∇²v on the node row held in ring slot rc of vs (rl below, ru above; x rows from vxo, y rows
+    from vyo) → sc[slx], sc[sly]; ``etas`` is η/Δ² per column, evaluated on the column spans [a, b) of
+    ``spans`` only (those with η ≠ 0; the rows hold zeros elsewhere)."""
     for s in range(spans.shape[0]):
         a, b = spans[s, 0], spans[s, 1]
-        _damping_span(vs, _VX + rl, _VX + rc, _VX + ru, etas, a, b, sc, slx)
-        _damping_span(vs, _VY + rl, _VY + rc, _VY + ru, etas, a, b, sc, sly)
+        _damping_span(vs, vxo + rl, vxo + rc, vxo + ru, etas, a, b, sc, slx)
+        _damping_span(vs, vyo + rl, vyo + rc, vyo + ru, etas, a, b, sc, sly)
 
 
 @numba.njit(**_HELP)
@@ -152,40 +156,65 @@ def _damping_span(vs, rl, rc, ru, etas, a, b, sc, sl):
                                + np.float64(vs[rl, i]) - 4.0 * v)
 
 
+@numba.njit(inline="always")
+def _level(phi0, ss, lvo, s, q, ja, jb):
+    """Where node row q's φ after s sub-steps is: (array, row) — φ_c itself for s = 0 and for rows outside
+    the band [ja, jb) (held), else slot q mod 3 of sub-step s's ring in ss (rows from lvo)."""
+    if s == 0 or q < ja or q >= jb:
+        return phi0, q
+    return ss, lvo + 3 * (s - 1) + q % 3
+
+
 @numba.njit(**_HELP)
-def _phi_row(phi0, r, sc, el, eu, vs, rv, dst, rd, sgl, sg2, sif2, srf, sge, left, right,
-             kappa, chidt, e_c, g_delta, ih2, idt, inv, ja, jb, sub, sub_on, chidt_k):
+def _sub_row(pb, rb, pc, rc, pa, ra, dst, rd, sc, el, eu, vs, rvx, rvy, kappa, chidt, e_c, g_delta, ih2,
+             left, right, nx):
+    """One forward-Euler φ sub-step (u_c, v_c frozen; irreversibility, φ ≥ 0) of a band row, from φ of
+    that row in pc[rc] and of the rows below and above in pb[rb], pa[ra] → dst[rd] (stored precision);
+    e at the nodes from element rows sc[el], sc[eu], v_c from vs[rvx], vs[rvy]; ``chidt`` = χΔt/k; ``nx``
+    the grid's columns (the scratch rows are longer)."""
+    for i in range(1, nx - 1):
+        p = np.float64(pc[rc, i])
+        g0, dg0, w0, dw0 = degr_fn(p)
+        f0, df0 = kin_fn(g0, dg0, g_delta)
+        e_node = 0.25 * (sc[el, i - 1] + sc[el, i] + sc[eu, i - 1] + sc[eu, i])
+        lap = (np.float64(pc[rc, i + 1]) + np.float64(pc[rc, i - 1]) + np.float64(pa[ra, i])
+               + np.float64(pb[rb, i]) - 4.0 * p) * ih2
+        vx = np.float64(vs[rvx, i])
+        vy = np.float64(vs[rvy, i])
+        dst[rd, i] = phi_euler(p, chidt, phi_rate(kappa, lap, dg0, e_node, dw0, e_c, df0, vx * vx + vy * vy))
+    dst[rd, 0] = column_rule(left == MIRROR, dst[rd, 1], pc[rc, 0])
+    dst[rd, nx - 1] = column_rule(right == MIRROR, dst[rd, nx - 2], pc[rc, nx - 1])
+
+
+@numba.njit(**_HELP)
+def _phi_row(phi0, r, pb, rb, pc, rc, pa, ra, twosrc, sc, el, eu, vs, rvx, rvy, dst, rd, sgl, sg2, sif2, srf,
+             sge, left, right, kap, chidt, e_c, g_delta, ih2, idt, inv):
     """φ_{c+1} on node row r → dst[rd] (stored precision), and g, 1/f, rate/f of it → sc rows;
     also g_e/(2Δ) of element row r−1 → sc[sge] (node row r−1's g in sc[sgl]) and the local part of the
     released energy, −Δg e − Δw e_c + ½|v|² f0 (f − f0)/f (``reference.booked_dissipation``) → sc[_GR].
-    Rows of the sub-stepped band [ja, jb) take the band's last sub-step here (χΔt/k = ``chidt_k``) from
-    ``sub``, which holds the k − 1 earlier ones (row r − ja + 1, see ``_phi_band``); with ``sub_on`` the
-    rows outside it take one step without the κ∇²φ term (``reference.phi_band``)."""
+    The step is taken from φ of rows r − 1, r, r + 1 in pb[rb], pc[rc], pa[ra]: φ_c (``twosrc`` false) or,
+    on a sub-stepped band, φ after k − 1 sub-steps (this is then the k-th, ``chidt`` = χΔt/k); ``kap`` is
+    κ, or 0 off the band when the step sub-steps one (``reference.phi_band``)."""
     nx = phi0.shape[1]
     ginv = 0.25 * inv
     gprev = 0.0
-    inband = r >= ja and r < jb
-    if inband:  # the last sub-step: from the band's φ after k − 1 of them, with κ∇²φ
-        src, rs, kap, cdt = sub, r - ja + 1, kappa, chidt_k
-    else:
-        src, rs, kap, cdt = phi0, r, 0.0 if sub_on else kappa, chidt
     for i in range(1, nx - 1):
         p0 = np.float64(phi0[r, i])
         g0, dg0, w0, dw0 = degr_fn(p0)
         f0, df0 = kin_fn(g0, dg0, g_delta)
-        if inband:
-            p = np.float64(src[rs, i])
+        if twosrc:
+            p = np.float64(pc[rc, i])
             gs, dgs, ws, dws = degr_fn(p)
             fs, dfs = kin_fn(gs, dgs, g_delta)
         else:
             p, dgs, dws, dfs = p0, dg0, dw0, df0
         e_node = 0.25 * (sc[el, i - 1] + sc[el, i] + sc[eu, i - 1] + sc[eu, i])
-        lap = (np.float64(src[rs, i + 1]) + np.float64(src[rs, i - 1]) + np.float64(src[rs + 1, i])
-               + np.float64(src[rs - 1, i]) - 4.0 * p) * ih2
-        vx = np.float64(vs[_VX + rv, i])
-        vy = np.float64(vs[_VY + rv, i])
+        lap = (np.float64(pc[rc, i + 1]) + np.float64(pc[rc, i - 1]) + np.float64(pa[ra, i])
+               + np.float64(pb[rb, i]) - 4.0 * p) * ih2
+        vx = np.float64(vs[rvx, i])
+        vy = np.float64(vs[rvy, i])
         v2 = vx * vx + vy * vy
-        dst[rd, i] = phi_euler(p, cdt, phi_rate(kap, lap, dgs, e_node, dws, e_c, dfs, v2))
+        dst[rd, i] = phi_euler(p, chidt, phi_rate(kap, lap, dgs, e_node, dws, e_c, dfs, v2))
         g, dg, w, dw = degr_fn(np.float64(dst[rd, i]))
         f, df = kin_fn(g, dg, g_delta)
         fi = 1.0 / f
@@ -246,15 +275,16 @@ def _row_min(a, r):
 
 
 @numba.njit(**_HELP)
-def _first_force(sc, ql, qu, gl, gu, sif2, srf, vs, rv, ux0, uy0, ax, ay, ux1, uy1, vx1, vy1, j, left, right,
-                 dt, dt6, dt12):
-    """Node row j: a_c (first force) → a, u_{c+1} → u1, the partial Beeman sum of v_{c+1} → v1."""
+def _first_force(sc, ql, qu, gl, gu, sif2, srf, vs, rvx, rvy, ux0, uy0, ax, ay, ux1, uy1, vx1, vy1, j, left,
+                 right, dt, dt6, dt12):
+    """Node row j: a_c (first force) → a, u_{c+1} → u1, the partial Beeman sum of v_{c+1} → v1
+    (v_c in vs[rvx], vs[rvy])."""
     nx = ux0.shape[1]
     for i in range(1, nx - 1):
         fi = sc[sif2, i]
         rf = sc[srf, i]
-        vx = np.float64(vs[_VX + rv, i])
-        vy = np.float64(vs[_VY + rv, i])
+        vx = np.float64(vs[rvx, i])
+        vy = np.float64(vs[rvy, i])
         # ã − ∇·(g_e P⁰(u_{c+1}))/f: the part of step c's second acceleration known now
         tx = sc[_LX, i] - rf * vx
         ty = sc[_LY, i] - rf * vy
@@ -268,14 +298,32 @@ def _first_force(sc, ql, qu, gl, gu, sif2, srf, vs, rv, ux0, uy0, ax, ay, ux1, u
         vy1[j, i] = beeman_v(vy, ty, any_, apy, dt12)
         ax[j, i] = anx
         ay[j, i] = any_
-    cx, cy = _VX + rv, _VY + rv
     for c, n, m in ((0, 1, left == MIRROR), (nx - 1, nx - 2, right == MIRROR)):  # column c, its neighbour n
         ux1[j, c] = column_rule(m, ux1[j, n], ux0[j, c])
         uy1[j, c] = column_rule(m, uy1[j, n], uy0[j, c])
-        vx1[j, c] = column_rule(m, vx1[j, n], vs[cx, c])
-        vy1[j, c] = column_rule(m, vy1[j, n], vs[cy, c])
+        vx1[j, c] = column_rule(m, vx1[j, n], vs[rvx, c])
+        vy1[j, c] = column_rule(m, vy1[j, n], vs[rvy, c])
         ax[j, c] = column_rule(m, ax[j, n], ax[j, c])
         ay[j, c] = column_rule(m, ay[j, n], ay[j, c])
+
+
+@numba.njit(**_HELP)
+def _band_rows(rmin, sub_on):
+    """The sub-stepped node rows [ja, jb) from the row minima of φ (``common.band_from_row_minima``'s rule:
+    every interior row within one row of a row whose minimum is below 1 − PHI_BAND_TOL); (0, 0) when
+    there is none or the step does not sub-step."""
+    ny = rmin.shape[0]
+    lo, hi = -1, -1
+    if sub_on:
+        for r in range(ny):
+            if rmin[r] < 1.0 - PHI_BAND_TOL:
+                if lo < 0:
+                    lo = r
+                hi = r
+    if lo < 0:
+        return 0, 0
+    ja, jb = max(1, lo - 1), min(ny - 1, hi + 2)
+    return (ja, jb) if ja < jb else (0, 0)
 
 
 @numba.njit(**_HELP)
@@ -289,13 +337,16 @@ def _copy_row(src, r, dst, rd):
 @numba.njit(**_OPTS)
 def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
            phi1, ux1, uy1, vx1, vy1,
-           etas, spans, cst, second, nblocks, scratch, scratch_s, red, ja, jb, sub, rmin, sub_on, bq, k_sub):
+           etas, spans, cst, second, nblocks, scratch, scratch_s, red, k_sub, rmin, sub_on):
     """One sweep: (φ_c, u_c, v_c partial if ``second`` else complete, a_{c−1})
     → (φ_{c+1}, u_{c+1}, v_{c+1} partial, a_c in place); red[r] = the energy row r's φ update released
-    (``_booked_row``, Δ² aside); rmin[r] = min_row φ_{c+1}. Node rows [ja, jb) take the last of their
-    ``k_sub`` φ sub-steps from ``sub`` (the first k − 1 taken by ``_phi_band``), and their element rows
-    [ja − 1, jb) are loaded from ``bq`` (which ``_phi_band`` filled) instead of evaluated again.
-    ``cst``: the step's scalars (``StepConstants.array``)."""
+    (``_booked_row``, Δ² aside); rmin[r]: min_row φ_c on entry, min_row φ_{c+1} on exit. With ``sub_on``
+    the band's node rows [ja, jb) (``_band_rows`` of rmin) take ``k_sub`` forward-Euler φ sub-steps (u_c,
+    v_c frozen), in the sweep itself: sub-step s of row k − s + 1 at row k, so the stages
+    that need φ_{c+1} run L = k_sub − 1 rows behind the element rows (the sub-step lag; each block starts up
+    to L rows early where the band crosses its lower edge, and evaluates the band's rows up to L above its
+    upper one). With ``sub_on`` the rows outside the band take one step without κ∇²φ. ``cst``: the step's
+    scalars (``StepConstants.array``)."""
     dt, h, kappa, chi, e_c, g_delta, j_min = cst[0], cst[1], cst[2], cst[3], cst[4], cst[5], cst[6]
     left, right = int(cst[7]), int(cst[8])
     ny, nx = phi0.shape
@@ -309,7 +360,14 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
     dt12 = dt / 12.0
     c5 = 5.0 * dt / 12.0
     hk = 0.5 * kappa * ih2
-    ea = ja - 1 if sub_on else ny  # element rows [ea, jb) come from bq
+    ja, jb = _band_rows(rmin, sub_on)
+    lag = k_sub - 1 if ja < jb else 0
+    nq = lag + 3  # ring depths: Q and v_c (element / node rows)
+    ne = lag + 2  # e (element rows)
+    eo = _Q + 4 * nq
+    vyo = _VX + nq
+    lvo = _VX + 2 * nq
+    kap_off = 0.0 if sub_on else kappa
     for b in prange(nblocks):
         if b == 0:
             for src, dst in ((phi0, phi1), (ux0, ux1), (uy0, uy1), (vx0, vx1), (vy0, vy1)):
@@ -328,65 +386,83 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
         for i in range(nx):
             sc[_LX, i] = 0.0
             sc[_LY, i] = 0.0
-        # prologue: g(φ_c) on node rows j0−2, j0−1; element row j0−2. (g(φ_c) and g_e(φ_c) are only
+        # first row: j0 − 1 (the halo row whose φ_{c+1} the block needs), or up to L rows below it where
+        # band rows there feed its sub-steps
+        k0 = j0 - 1
+        if lag > 0 and ja <= j0 - 2 and jb > j0 - 1 - lag:
+            k0 = max(ja, j0 - 1 - lag)
+        # prologue: g(φ_c) on node rows k0−1, k0; element row k0−1. (g(φ_c) and g_e(φ_c) are only
         # used by the second force, i.e. when ``second``; computing them always keeps one code path.)
-        if j0 - 2 >= 0:
-            m = j0 - 2
+        if k0 - 1 >= 0:
+            m = k0 - 1
             _g_row(phi0, m, g_delta, sc, _G1 + m % 2, _IF1 + m % 2, c5)
-            if m >= ea and m < jb:
-                _load_elem_row(bq, m - ea, phi0, m, inv, g_delta, c5, sc, _E + m % 2, _Q + 4 * (m % 3),
-                               _G1 + m % 2, _G1 + (m + 1) % 2, _IF1 + (m + 1) % 2, _GE1 + m % 2)
-            else:
-                _elem_row(ux0, uy0, phi0, m, inv, j_min, g_delta, c5, sc,
-                          _E + m % 2, _Q + 4 * (m % 3), _G1 + m % 2, _G1 + (m + 1) % 2, _IF1 + (m + 1) % 2,
-                          _GE1 + m % 2, True, True)
+            _elem_row(ux0, uy0, phi0, m, inv, j_min, g_delta, c5, sc,
+                      eo + m % ne, _Q + 4 * (m % nq), _G1 + m % 2, _G1 + (m + 1) % 2, _IF1 + (m + 1) % 2,
+                      _GE1 + m % 2, True, True)
         else:
             _g_row(phi0, 0, g_delta, sc, _G1, _IF1, c5)
-        for k in range(j0 - 1, j1 + 1):
-            # 1. e, P⁰ of element row k, g(φ_c) on node row k+1, g_e(φ_c) of element row k
-            if k >= ea and k < jb:
-                _load_elem_row(bq, k - ea, phi0, k, inv, g_delta, c5, sc, _E + k % 2, _Q + 4 * (k % 3),
-                               _G1 + k % 2, _G1 + (k + 1) % 2, _IF1 + (k + 1) % 2, _GE1 + k % 2)
-            elif k <= ny - 2:
-                _elem_row(ux0, uy0, phi0, k, inv, j_min, g_delta, c5,
-                          sc, _E + k % 2, _Q + 4 * (k % 3), _G1 + k % 2, _G1 + (k + 1) % 2, _IF1 + (k + 1) % 2,
-                          _GE1 + k % 2, True, True)
-            # 2. complete v_c on node row k, then η∇²v_c on row k−1
-            rv = k % 3
-            if second and k >= 1 and k <= ny - 2:
-                _complete_v(vx0, vy0, k, sc, _Q + 4 * ((k - 1) % 3), _Q + 4 * (k % 3), _GE1 + (k - 1) % 2,
-                            _GE1 + k % 2, _IF1 + k % 2, ss, _VX + rv, ss, _VY + rv, left, right)
-            else:
-                _copy_row(vx0, k, ss, _VX + rv)
-                _copy_row(vy0, k, ss, _VY + rv)
-            if k >= j0 + 1:
-                _damping_row(ss, (k - 2) % 3, (k - 1) % 3, rv, etas, spans, sc, _LX, _LY)
-            # 3. φ_{c+1} on node row k, with g, 1/f and rate/f of it; 4. g_e(φ_{c+1}) of element row k−1
-            q = k % 2
-            ql = (k - 1) % 2
-            if k >= 1 and k <= ny - 2:
-                own = k >= j0 and k < j1
-                dst, rd = (phi1, k) if own else (ss, _PH)
-                # (at k = j0 − 1 the g_e of element row j0 − 2 comes out meaningless, and unused:
-                # that ring slot is overwritten at k = j0 + 1 before the first force reads it)
-                _phi_row(phi0, k, sc, _E + ql, _E + q, ss, rv, dst, rd, _G2 + ql, _G2 + q,
-                         _IF2 + q, _RF + q, _GE2 + ql, left, right, kappa, chidt, e_c, g_delta, ih2, idt, inv,
-                         ja, jb, sub, sub_on, chidt_k)
+        for k in range(k0, j1 + lag + 1):
+            rv = k % nq
+            if k <= j1 or k < jb:  # (above j1 only the band's rows, for their sub-steps)
+                # 1. e, P⁰ of element row k, g(φ_c) on node row k+1, g_e(φ_c) of element row k
+                if k <= ny - 2:
+                    _elem_row(ux0, uy0, phi0, k, inv, j_min, g_delta, c5, sc, eo + k % ne, _Q + 4 * (k % nq),
+                              _G1 + k % 2, _G1 + (k + 1) % 2, _IF1 + (k + 1) % 2, _GE1 + k % 2, True, True)
+                # 2. complete v_c on node row k
+                if second and k >= 1 and k <= ny - 2:
+                    _complete_v(vx0, vy0, k, sc, _Q + 4 * ((k - 1) % nq), _Q + 4 * rv, _GE1 + (k - 1) % 2,
+                                _GE1 + k % 2, _IF1 + k % 2, ss, _VX + rv, ss, vyo + rv, left, right)
+                else:
+                    _copy_row(vx0, k, ss, _VX + rv)
+                    _copy_row(vy0, k, ss, vyo + rv)
+            # 3a. the band's sub-steps 1 … L: sub-step s on node row r = k − s + 1 (all of the band's rows
+            # when the block starts at or below it, else those from row k0 + s − 1 up)
+            for s in range(1, lag + 1):
+                r = k - s + 1
+                if r >= ja and r < jb and (k0 <= ja or r >= k0 + s - 1):
+                    pb, rb = _level(phi0, ss, lvo, s - 1, r - 1, ja, jb)
+                    pc, rc = _level(phi0, ss, lvo, s - 1, r, ja, jb)
+                    pa, ra = _level(phi0, ss, lvo, s - 1, r + 1, ja, jb)
+                    _sub_row(pb, rb, pc, rc, pa, ra, ss, lvo + 3 * (s - 1) + r % 3, sc, eo + (r - 1) % ne,
+                             eo + r % ne, ss, _VX + r % nq, vyo + r % nq, kappa, chidt_k, e_c, g_delta, ih2,
+                             left, right, nx)
+            # 3b. φ_{c+1} on node row q = k − L (the last sub-step on the band, one step elsewhere), with g,
+            # 1/f and rate/f of it; g_e(φ_{c+1}) of element row q−1
+            q = k - lag
+            if q < j0 - 1:
+                continue
+            if q >= 1 and q <= ny - 2:
+                own = q >= j0 and q < j1
+                dst, rd = (phi1, q) if own else (ss, _PH)
+                inband = q >= ja and q < jb
+                lq = lag if inband else 0  # (off the band: one step from φ_c)
+                pb, rb = _level(phi0, ss, lvo, lq, q - 1, ja, jb)
+                pc, rc = _level(phi0, ss, lvo, lq, q, ja, jb)
+                pa, ra = _level(phi0, ss, lvo, lq, q + 1, ja, jb)
+                # (at q = j0 − 1 the g_e of element row j0 − 2 comes out meaningless, and unused:
+                # that ring slot is overwritten at q = j0 + 1 before the first force reads it)
+                twosrc = inband and lag > 0
+                kq = kappa if inband else kap_off
+                cq = chidt_k if inband else chidt
+                _phi_row(phi0, q, pb, rb, pc, rc, pa, ra, twosrc, sc, eo + (q - 1) % ne, eo + q % ne,
+                         ss, _VX + q % nq, vyo + q % nq, dst, rd, _G2 + (q - 1) % 2, _G2 + q % 2, _IF2 + q % 2,
+                         _RF + q % 2, _GE2 + (q - 1) % 2, left, right, kq, cq, e_c, g_delta, ih2, idt, inv)
                 if own:
-                    # φ_{c+1} of row k − 1: this block's (phi1), the halo row (ss[_PH]) or a held row (φ_c)
-                    b1, rb = (phi1, k - 1) if k - 1 >= j0 else ((ss, _PH) if k - 1 >= 1 else (phi0, 0))
-                    red[k] = _booked_row(phi0, k, phi1, k, b1, rb, k == ny - 2, sc, hk)
-                    rmin[k] = _row_min(phi1, k)
+                    # φ_{c+1} of row q − 1: this block's (phi1), the halo row (ss[_PH]) or a held row (φ_c)
+                    b1, r1 = (phi1, q - 1) if q - 1 >= j0 else ((ss, _PH) if q - 1 >= 1 else (phi0, 0))
+                    red[q] = _booked_row(phi0, q, phi1, q, b1, r1, q == ny - 2, sc, hk)
+                    rmin[q] = _row_min(phi1, q)
             else:
-                _g_row(phi0, k, g_delta, sc, _G2 + q, _IF2 + q, 1.0)
-                if k >= j0:
-                    _ge_row(sc, _G2 + ql, _G2 + q, _GE2 + ql, nx, inv)
-            # 5. node row k−1: first force, a_c, u_{c+1}, partial v_{c+1}
-            if k >= j0 + 1:
-                j = k - 1
-                _first_force(sc, _Q + 4 * ((j - 1) % 3), _Q + 4 * (j % 3), _GE2 + (j - 1) % 2, _GE2 + j % 2,
-                             _IF2 + j % 2, _RF + j % 2, ss, j % 3, ux0, uy0, ax, ay, ux1, uy1, vx1, vy1, j,
-                             left, right, dt, dt6, dt12)
+                _g_row(phi0, q, g_delta, sc, _G2 + q % 2, _IF2 + q % 2, 1.0)
+                if q >= j0:
+                    _ge_row(sc, _G2 + (q - 1) % 2, _G2 + q % 2, _GE2 + (q - 1) % 2, nx, inv)
+            # 4. node row j = q − 1: η∇²v_c, then the first force, a_c, u_{c+1}, partial v_{c+1}
+            j = q - 1
+            if j >= j0:
+                _damping_row(ss, _VX, vyo, (j - 1) % nq, j % nq, q % nq, etas, spans, sc, _LX, _LY)
+                _first_force(sc, _Q + 4 * ((j - 1) % nq), _Q + 4 * (j % nq), _GE2 + (j - 1) % 2, _GE2 + j % 2,
+                             _IF2 + j % 2, _RF + j % 2, ss, _VX + j % nq, vyo + j % nq, ux0, uy0, ax, ay, ux1, uy1,
+                             vx1, vy1, j, left, right, dt, dt6, dt12)
 
 
 @numba.njit(**_OPTS)
@@ -414,109 +490,3 @@ def _finish(phi, ux, uy, vx, vy, cst, nblocks, scratch):
                 j = r - 1
                 _complete_v(vx, vy, j, sc, _Q + 4 * ((j - 1) % 3), _Q + 4 * (j % 3), _GE1 + (j - 1) % 2,
                             _GE1 + j % 2, _IF1 + j % 2, vx, j, vy, j, left, right)
-
-
-@numba.njit(**_HELP)
-def _store_elem_row(sc, se, sq, bq, lm):
-    """Element row quantities e (sc[se]) and Q (sc[sq:sq+4]) → band store bq[0:5, lm] (``_phi_band``)."""
-    for i in range(bq.shape[2] - 1):
-        bq[0, lm, i] = sc[se, i]
-        bq[1, lm, i] = sc[sq, i]
-        bq[2, lm, i] = sc[sq + 1, i]
-        bq[3, lm, i] = sc[sq + 2, i]
-        bq[4, lm, i] = sc[sq + 3, i]
-
-
-@numba.njit(**_HELP)
-def _load_elem_row(bq, lm, phi, m, inv, g_delta, c5, out, se, sq, sga, sgb, sif, sge):
-    """``_elem_row`` (energy and degradation on) for an element row that ``_phi_band`` evaluated and
-    stored in bq[:, lm]: e and Q copied from there (bitwise what ``_elem_row`` would compute), the
-    degradation part of node row m + 1 computed as there."""
-    ne = phi.shape[1] - 1
-    ginv = 0.25 * inv
-    r = m + 1
-    g, dg, w, dw = degr_fn(np.float64(phi[r, 0]))
-    f, df = kin_fn(g, dg, g_delta)
-    out[sgb, 0] = g
-    out[sif, 0] = c5 / f
-    gprev = g
-    for i in range(ne):
-        out[se, i] = bq[0, lm, i]
-        out[sq, i] = bq[1, lm, i]
-        out[sq + 1, i] = bq[2, lm, i]
-        out[sq + 2, i] = bq[3, lm, i]
-        out[sq + 3, i] = bq[4, lm, i]
-        g, dg, w, dw = degr_fn(np.float64(phi[r, i + 1]))
-        f, df = kin_fn(g, dg, g_delta)
-        out[sgb, i + 1] = g
-        out[sif, i + 1] = c5 / f
-        out[sge, i] = ginv * (out[sga, i] + out[sga, i + 1] + gprev + g)
-        gprev = g
-
-
-@numba.njit(**_OPTS)
-def _phi_band(phi, ux, uy, vx, vy, ja, jb, cst, second, nblocks, scratch, be, bvx, bvy, bq, wa, wb, nsub):
-    """The first ``nsub`` (= k − 1) of the k forward-Euler φ sub-steps of the band [ja, jb), u_c and v_c
-    frozen (the k-th is taken by ``_sweep``'s ``_phi_row``). Their frozen inputs first: e at the nodes
-    (mean of the four elements' e(F(u_c))) → be, v_c complete (the partial Beeman sum finished as in
-    ``_finish`` when ``second``) → bvx, bvy (band row r is row r − ja of these), and each element row
-    m ∈ [ja − 1, jb) evaluated on the way (e, Q) → bq[:, m − ja + 1], which ``_sweep`` loads instead of
-    evaluating it again. wa, wb: the sub-steps' ping-pong arrays, node rows ja − 1 … jb (the first and
-    last held at φ_c); returns the one that holds the result (wa when ``nsub`` = 0). (The energy released
-    is booked once per step, from φ_c and φ_{c+1}, by ``_booked_row``: the sub-steps' changes telescope.)"""
-    dt, h, kappa, chi, e_c, g_delta, j_min = cst[0], cst[1], cst[2], cst[3], cst[4], cst[5], cst[6]
-    left, right = int(cst[7]), int(cst[8])
-    nx = phi.shape[1]
-    n = jb - ja
-    inv = 0.5 / h
-    ih2 = 1.0 / (h * h)
-    c5 = 5.0 * dt / 12.0
-    chidt = chi * dt / (nsub + 1)
-    for b in prange(nblocks):
-        r0 = ja + (b * n) // nblocks
-        r1 = ja + ((b + 1) * n) // nblocks
-        if r0 >= r1:
-            continue
-        sc = scratch[b]
-        m = r0 - 1
-        _g_row(phi, m, g_delta, sc, _G1 + m % 2, _IF1 + m % 2, c5)
-        _elem_row(ux, uy, phi, m, inv, j_min, g_delta, c5, sc, _E + m % 2,
-                  _Q + 4 * (m % 3), _G1 + m % 2, _G1 + (m + 1) % 2, _IF1 + (m + 1) % 2, _GE1 + m % 2, True, True)
-        if b == 0:
-            _store_elem_row(sc, _E + m % 2, _Q + 4 * (m % 3), bq, 0)
-        # φ_c of node rows ja − 1 … jb → wa (each row by one block)
-        for r in range(r0 - 1 if b == 0 else r0, r1 + 1 if r1 == jb else r1):
-            _copy_row(phi, r, wa, r - ja + 1)
-        for r in range(r0, r1):
-            _elem_row(ux, uy, phi, r, inv, j_min, g_delta, c5, sc, _E + r % 2,
-                      _Q + 4 * (r % 3), _G1 + r % 2, _G1 + (r + 1) % 2, _IF1 + (r + 1) % 2, _GE1 + r % 2, True, True)
-            _store_elem_row(sc, _E + r % 2, _Q + 4 * (r % 3), bq, r - ja + 1)
-            el, eu = _E + (r - 1) % 2, _E + r % 2
-            lr = r - ja
-            for i in range(1, nx - 1):
-                be[lr, i] = 0.25 * (sc[el, i - 1] + sc[el, i] + sc[eu, i - 1] + sc[eu, i])
-            if second:
-                _complete_v(vx, vy, r, sc, _Q + 4 * ((r - 1) % 3), _Q + 4 * (r % 3), _GE1 + (r - 1) % 2,
-                            _GE1 + r % 2, _IF1 + r % 2, bvx, lr, bvy, lr, left, right)
-            else:
-                _copy_row(vx, r, bvx, lr)
-                _copy_row(vy, r, bvy, lr)
-    _copy_row(wa, 0, wb, 0)
-    _copy_row(wa, n + 1, wb, n + 1)
-    src, dst = wa, wb
-    for _ in range(nsub):
-        for lr in prange(1, n + 1):
-            for i in range(1, nx - 1):
-                p = np.float64(src[lr, i])
-                g0, dg0, w0, dw0 = degr_fn(p)
-                f0, df0 = kin_fn(g0, dg0, g_delta)
-                lap = (np.float64(src[lr, i + 1]) + np.float64(src[lr, i - 1]) + np.float64(src[lr + 1, i])
-                       + np.float64(src[lr - 1, i]) - 4.0 * p) * ih2
-                wx = np.float64(bvx[lr - 1, i])
-                wy = np.float64(bvy[lr - 1, i])
-                dst[lr, i] = phi_euler(p, chidt, phi_rate(kappa, lap, dg0, be[lr - 1, i], dw0, e_c, df0,
-                                                          wx * wx + wy * wy))
-            dst[lr, 0] = column_rule(left == MIRROR, dst[lr, 1], src[lr, 0])
-            dst[lr, nx - 1] = column_rule(right == MIRROR, dst[lr, nx - 2], src[lr, nx - 1])
-        src, dst = dst, src
-    return src

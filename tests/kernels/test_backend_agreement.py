@@ -188,3 +188,29 @@ def test_cpu_matches_reference_with_phi_substeps(energy, degradation, band):
         from dynfrac.kernels.reference import phi_band
 
         assert phi_band(s0.phi) == (4, 13)
+
+
+@pytest.mark.parametrize("k", [2, 5])
+def test_cpu_substeps_in_the_sweep_match_reference_for_any_blocks(k):
+    """The cpu sweep takes the band's k φ sub-steps itself, L = k − 1 rows behind its element rows, each
+    block starting up to L rows early where the band crosses its lower edge. Whatever the blocks (1, or
+    3 and 5, whose edges fall inside the band, some within L rows of its ends), the fields agree with the
+    reference's separate sub-steps to round-off and are bitwise the same for every block count."""
+    params = ModelParameters(energy="linear", degradation="modified", g_delta=1e-2)
+    s0 = _random_state(11)
+    s0.phi[:6] = 1.0
+    s0.phi[15:] = 1.0  # the band: rows 5–15 at the start, wider as φ falls
+    bcs = Boundaries("mirror", "mirror")
+    dt = 2.2e-3 * k  # k sub-steps of 2.2e-3 (0.8 × the one-step diffusion limit 2.8e-3)
+    ref = make_stepper("reference", params, GRID, dt, bcs, _damping(11), phi_substeps=k).step(s0.copy(), 25)
+    outs = [make_stepper("cpu", params, GRID, dt, bcs, _damping(11), phi_substeps=k, nblocks=nb).step(s0.copy(), 25)
+            for nb in (1, 3, 5)]
+    for cpu in outs:
+        d = _rel_diffs(ref, cpu)
+        assert max(d.values()) <= TOL64, d
+        assert abs(ref.dissipated - cpu.dissipated) <= TOL64 * abs(ref.dissipated)
+    for cpu in outs[1:]:
+        for f in FIELDS:
+            assert np.array_equal(getattr(cpu, f), getattr(outs[0], f)), f
+        assert cpu.dissipated == outs[0].dissipated
+    assert (ref.phi < s0.phi - 1e-3).any()

@@ -37,8 +37,8 @@ def test_second_process_loads_the_kernels_from_the_cache(tmp_path):
     cold = _child(env)
     warm = _child(env)
     assert cold["file"] == warm["file"] and cold["file"].startswith(str(tmp_path))
-    used = [k for k in ("_sweep", "_finish", "_phi_band") if k in cold["stats"]]
-    assert set(used) == {"_sweep", "_finish", "_phi_band"}
+    used = [k for k in ("_sweep", "_finish") if k in cold["stats"]]
+    assert set(used) == {"_sweep", "_finish"}
     for k in used:
         assert cold["stats"][k][1] >= 1  # compiled (a miss) in the first process
         assert warm["stats"][k] == [1, 0] or warm["stats"][k] == (1, 0), (k, warm["stats"][k])  # loaded, not compiled
