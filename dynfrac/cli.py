@@ -277,8 +277,22 @@ def _tool_commands() -> dict:
     return COMMANDS
 
 
+def _joined_overrides(argv: list[str]) -> list[str]:
+    """``--set VALUE`` → ``--set=VALUE``, so that an override that starts with '-' (a mistyped section, say)
+    reaches the configuration's one-line error instead of argparse's usage message."""
+    out, i = [], 0
+    while i < len(argv):
+        if argv[i] == "--set" and i + 1 < len(argv):
+            out.append("--set=" + argv[i + 1])
+            i += 2
+        else:
+            out.append(argv[i])
+            i += 1
+    return out
+
+
 def _main(argv=None) -> int:
-    a = _parser().parse_args(argv)
+    a = _parser().parse_args(_joined_overrides(list(sys.argv[1:] if argv is None else argv)))
     fn = {"run": _cmd_run, "plot": _cmd_plot, "info": _cmd_info, "config": _cmd_config,
           "analyze": _cmd_analyze, "sweep": _cmd_sweep, **_tool_commands()}[a.command]
     try:

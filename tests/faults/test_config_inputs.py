@@ -259,3 +259,10 @@ def test_valid_extreme_configurations_run_without_a_traceback(tmp_path):
 def test_a_vanishing_load_runs_without_a_traceback(tmp_path):
     ((rc, err),) = finish([_extreme_run(tmp_path, "loading.delta_y=5e-324")])
     assert "Traceback" not in err and rc in (0, 2), err
+
+
+def test_override_that_starts_with_a_dash():
+    """``--set -.backend=`` (found by test_arbitrary_overrides): argparse took the value for an option and
+    printed its usage; now the configuration's one-line error names the override, exit 2."""
+    rc, err, cfg, out, cfg_file = run_cli(b"", ["-.backend="])
+    assert rc == 2 and cfg is None and err.count("\n") == 1 and "-.backend=" in err, err
