@@ -186,19 +186,14 @@ def measure(run: Path) -> dict:
     line = spec.size > 0 and spec[j] > 3.0 * np.median(spec[(kk >= 1 / BAND[1]) & (kk <= 1 / BAND[0])])
     oscill = (growth is not None and growth >= 0 and amp_late is not None and line
               and amp_late > 0.1 * float(_get(cfg, "grid", "spacing", 0.2)))
-    # an oscillating path: λ from the zero crossings of the band over the last 40 %, the onset where the
-    # envelope A(x) first rises past 10× its own early level (relative to the path's noise, no absolute size)
+    # an oscillating path: λ from the zero crossings of the band over the last 40 %, the onset from the
+    # envelope A(x) (``onset``)
     osc = None
     if oscill:
         bl = band[late]
         zc = xs[late][1:][np.diff(np.sign(bl)) != 0]
         lam_zc = float(2.0 * np.mean(np.diff(zc))) if zc.size > 3 else None
-        base = float(np.median(amps[: max(3, amps.size // 3)]))
-        above = np.nonzero(amps > 10.0 * base)[0]
-        onset = float(centres[above[0]]) if above.size else None
-        osc = {"wavelength_zero_crossings": lam_zc, "onset_x": onset,
-               "v_at_onset": float(np.interp(onset, x, v)) if onset is not None else None,
-               "early_envelope": base}
+        osc = {"wavelength_zero_crossings": lam_zc, **onset(centres, amps, x, v)}
     # the package's state is used for tip-splitting only; straight/oscillating is decided here (above)
     split = (isinstance(state, str) and "split" in state) or x_split is not None
     state = "tip-split" if split else ("oscillating" if oscill else "straight")
@@ -337,6 +332,22 @@ def figure_amplitude_load(results: list[dict], path: Path, title: str) -> None:
 SERIES = HERE / "series"  # each measured run's series (compressed): figures can be redrawn without the run
 
 
+def onset(centres, amps, x, v) -> dict:
+    """Where the growth that the path ends with starts: the first envelope window from which A(x) stays above
+    10× its early level (the median of the first third of the windows; relative to the path's own noise, no
+    absolute size) to the end of the run, and the speed v(x) there (``v_c``). (Session 5 took the first window
+    above 10×; a start-up transient then counted as the onset: H = 150ξ, 𝒲/Γ0 = 2.1 gave x = 181ξ, v = 0.75.)"""
+    base = float(np.median(amps[: max(3, amps.size // 3)]))
+    above = amps > 10.0 * base
+    first = None
+    for i in range(above.size - 1, -1, -1):
+        if not above[i]:
+            break
+        first = i
+    x0 = float(centres[first]) if first is not None else None
+    return {"onset_x": x0, "v_at_onset": float(np.interp(x0, x, v)) if x0 is not None else None, "early_envelope": base}
+
+
 def save_series(r: dict) -> None:
     SERIES.mkdir(exist_ok=True)
     np.savez_compressed(SERIES / f"{r['run']}.npz", **{k: np.asarray(v, np.float32) for k, v in r["_series"].items()})
@@ -368,6 +379,9 @@ def main(argv) -> int:
                 ser = load_series(old)
                 if ser is not None:
                     old["_series"] = ser
+                    if old.get("oscillation"):  # the onset rule may have changed since it was measured
+                        old["oscillation"].update(onset(ser["centres"], ser["amps"], ser["x"], ser["v"]))
+                        old["v_c"] = old["oscillation"]["v_at_onset"]
                     results.append(old)
                 else:
                     old["_series"] = None
@@ -382,8 +396,6 @@ def main(argv) -> int:
                        key=lambda r: (r["g_delta"], r["height"]))
     kkl = sorted([r for r in results if r["energy"] != "linear" and r["w_over_gamma0"] == 2.5],
                  key=lambda r: r["height"])
-    kkl100 = sorted([r for r in results if r["energy"] != "linear" and r["height"] == 100],
-                    key=lambda r: r["w_over_gamma0"])
     if h200:
         figure_overview(h200, HERE / f"h200_ell0{'_' + tag if tag else ''}.png", "ℓ = 0 (linear), modified degradation, W = H = 200ξ, β = 0.28",
                         ("w_over_gamma0", "g_delta", "noise"))
@@ -395,9 +407,12 @@ def main(argv) -> int:
     if kkl:
         figure_overview(kkl, HERE / f"size_scan_kkl{'_' + tag if tag else ''}.png", "KKL neo-Hookean, W/Γ0 = 2.5, W = 2H: the size scan",
                         ("height", "g_delta"))
-    if len(kkl100) > 1:
-        figure_overview(kkl100, HERE / f"kkl_H100_loads{'_' + tag if tag else ''}.png",
-                        "KKL neo-Hookean, H = 100ξ, W = 200ξ: the load", ("w_over_gamma0",))
+    for hk in (100, 150):  # KKL at one size, several loads
+        kh = sorted([r for r in results if r["energy"] != "linear" and r["height"] == hk],
+                    key=lambda r: r["w_over_gamma0"])
+        if len(kh) > 1:
+            figure_overview(kh, HERE / f"kkl_H{hk}_loads{'_' + tag if tag else ''}.png",
+                            f"KKL neo-Hookean, H = {hk}ξ, W = {2 * hk}ξ: the load", ("w_over_gamma0",))
     iso = sorted([r for r in results if r["energy"] == "linear" and r["height"] == 60], key=lambda r: r["run"])
     if len(iso) > 1:
         figure_overview(iso, HERE / f"isolation_H60{'_' + tag if tag else ''}.png", "ℓ = 0, modified, W = H = 60ξ: one suspect changed per run",

@@ -10,3 +10,5 @@ KKL=validation/reproductions/long/kkl-fig1-W2.5.toml
 ( run kkl_H150_W2.5 $KKL --set grid.height=150 --set grid.width=300 --set run.max_distance=4 --set run.stop_after_split=30 --set output.fields_every=40 --set loading.w_over_gamma0=2.5 ) &
 ( run kkl_H150_W2.1 $KKL --set grid.height=150 --set grid.width=300 --set run.max_distance=4 --set run.stop_after_split=30 --set output.fields_every=40 --set loading.w_over_gamma0=2.1 ) &
 wait
+# second part (after 2.1 oscillated and 2.5 tip-split at H = 150xi): the window's edges at this size
+#   ( run kkl_H150_W2.3  $KKL ... --set loading.w_over_gamma0=2.3 ) & ( run kkl_H150_W1.95 $KKL ... =1.95 ) &
