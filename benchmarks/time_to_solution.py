@@ -40,10 +40,10 @@ the other cases in the parentheses.
 Threads: ``--threads N`` (0 = all of Numba's); by default 1 when the 1-minute load average at start
 is ≥ 0.5 (other jobs running: Numba's OpenMP layer spin-waits under oversubscription), else all.
 
-The box's initial state needs the static relaxation, which took ~10 min at 1001 × 1001 nodes with
-the Newton solver of 2026-12; ``BOX_RELAX_MAX_ITER = 1`` caps it at one Newton iteration (the
-throughput barely depends on the relaxation's last digits); ``--full-relax`` (or setting the
-constant to None) uses the configured relaxation.
+The box's initial state needs the static relaxation: with the Newton–Krylov start it takes ≈ 1 min at
+1001 × 1001 nodes, so ``BOX_RELAX_MAX_ITER`` is None (the configured relaxation); an integer caps the
+Newton iterations (the throughput barely depends on the relaxation's last digits), ``--full-relax``
+ignores the cap.
 
 Writes a section between markers into ``benchmarks/RESULTS.md`` (appended the first time,
 replaced on later runs); ``--no-write``: print only.
