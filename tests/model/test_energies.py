@@ -162,7 +162,7 @@ def test_inv_j2_is_C1_at_branch_points(J0):
     for eps in (1e-7, 1e-9):
         hl, dl = inv_j2(J0 - eps, J_MIN)
         hr, dr = inv_j2(J0 + eps, J_MIN)
-        scale_h, scale_d = abs(hl) + 1.0, abs(dl) + 1.0
+        scale_d = abs(dl) + 1.0
         # value: continuous (difference only from the slope, 2 ε |h'|)
         assert abs(hr - hl) <= 2.5 * eps * scale_d
         # slope: continuous (difference only from the curvature, 2 ε |h''| with |h''| ≤ 48/J_min⁴)

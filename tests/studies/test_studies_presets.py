@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from studykit import dynfrac_cli, write_sweep
+from studykit import dynfrac_cli
 from dynfrac.io import ConfigError
 from dynfrac.studies import sweep_from_dict
 from dynfrac.studies.figures import STUDIES, plot_study

@@ -292,7 +292,6 @@ def figure_kicks(results: list[dict], path: Path) -> None:
         s = S["xs"] - K["x_kick"]
         m = (s > -30) & (s < 200)
         ax.plot(s[m], S["dy"][m], lw=0.7, color="C0", label="δy (tip path)")
-        f = (s >= 3) & (s <= 150)
         if K.get("recovery_distance") is not None:
             ax.axvline(K["recovery_distance"], color="k", ls="--", lw=0.8,
                        label=f"|δy| < 10 % of the peak {K['peak_deflection']:.2f}ξ from {K['recovery_distance']:.1f}ξ on")
