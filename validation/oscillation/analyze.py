@@ -245,8 +245,11 @@ def _plt():
 def figure_overview(results: list[dict], path: Path, title: str, keys) -> None:
     plt = _plt()
     fig, axes = plt.subplots(4, 1, figsize=(9.0, 12.0))
+    labels = [label(r, keys) for r in results]
     for n, r in enumerate(results):
-        S, lab, c = r["_series"], label(r, keys), f"C{n}"
+        S, lab, c = r["_series"], labels[n], f"C{n}"
+        if labels.count(lab) > 1:  # two runs of the same physics (e.g. one run on further): say which
+            lab += f" ({r['run']}, to d/H = {r['d_over_H']:.1f})"
         axes[0].plot(S["d"], S["v"], lw=1.0, color=c, label=lab)
         axes[1].plot(S["xs"], S["dy"], lw=0.6, color=c, label=lab)
         axes[2].semilogy(S["centres"], np.maximum(S["amps"], 1e-7), "o-", ms=2.5, lw=0.8, color=c, label=lab)
