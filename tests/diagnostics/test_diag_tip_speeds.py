@@ -94,3 +94,40 @@ def test_analyze_run_writes_speeds_wave_speeds_and_the_warning(tmp_path):
     assert an["speeds"]["c_s_prestretched"] == pytest.approx(1.0)  # … but not c_s along x
     assert an["tip_series"]["v_max"] == pytest.approx(0.99, abs=0.01)
     assert any("c_R_prestretched" in w for w in an["warnings"])
+
+
+def test_located_tip_on_an_oscillating_path_moves_at_the_paths_x_speed():
+    """A crack whose tip runs at a fixed path speed V along y = A sin(2πx/λ) (A = 1ξ, λ = 20ξ: the saturated
+    KKL oscillation of validation/oscillation) has the x-speed V cos θ, θ the path's slope angle: between
+    0.954 V and V, never above. The tip located in its φ field (a tanh profile of the distance to the path)
+    must give that x-speed (Savitzky–Golay, 4ξ/c_s) to 0.005 c_s — so a measured x-speed above V in a run is
+    the front's, not the locator's."""
+    from scipy.spatial import cKDTree
+
+    from dynfrac.diagnostics.tip import locate_tip
+
+    h, A, lam, V = 0.2, 1.0, 20.0, 0.95
+    k = 2 * np.pi / lam
+    X, Y = np.arange(0.0, 70.0 + 1e-9, h), np.arange(-8.0, 8.0 + 1e-9, h)
+    xx, yy = np.meshgrid(X, Y)
+    nodes = np.c_[xx.ravel(), yy.ravel()]
+    xs = np.arange(0.0, 70.0, 0.01)
+    ys = A * np.sin(k * xs)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(xs), np.diff(ys)))])
+    s0 = np.interp(15.0, xs, s)
+    ts = np.arange(0.0, 40.0, 0.25)
+    x_loc, x_end = [], []
+    for t in ts:
+        n = int(np.searchsorted(s, s0 + V * t))
+        d, _ = cKDTree(np.c_[xs[:n], ys[:n]]).query(nodes, distance_upper_bound=3.0)
+        phi = np.tanh(np.maximum(np.minimum(d, 3.0) - 0.25, 0.0)).reshape(xx.shape)
+        tip = locate_tip(phi, h, x0=0.0, y0=-8.0, anchor="left")
+        x_loc.append(tip.x)
+        x_end.append(xs[n - 1])
+    x_end = np.array(x_end)
+    v_exact = V * np.cos(np.arctan(A * k * np.cos(k * x_end)))
+    v = savgol_speed(ts, np.array(x_loc), window=4.0)
+    m = (ts > 4.0) & (ts < 36.0)  # away from the filter's ends
+    assert np.ptp(v_exact[m]) > 0.04  # the path's own x-speed swing is resolved …
+    assert np.max(np.abs(v - v_exact)[m]) < 0.005  # … and followed
+    assert np.max(v[m]) < V + 0.002

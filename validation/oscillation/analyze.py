@@ -368,9 +368,17 @@ def main(argv) -> int:
     runs not given (their directories are gone: a new machine) are kept, those given are replaced, and the
     figures are drawn from every run whose series is recorded under series/; ``--tag=NAME`` appends _NAME to
     the figure files (so a partial redraw does not replace figures that hold runs without recorded series)."""
+    if any(a in ("-h", "--help") for a in argv):
+        print(__doc__.split("\n\n")[0] + "\n\n" + main.__doc__)
+        return 0
+    bad = [a for a in argv if a.startswith("-") and a != "--merge" and not a.startswith("--tag=")]
+    runs = [Path(a) for a in argv if not a.startswith("-")]
+    if bad or not runs:  # never rewrite results.json from nothing (an unknown flag once emptied it)
+        print(f"analyze.py: {'unknown option ' + bad[0] if bad else 'no RUN given'}; "
+              "usage: analyze.py [--merge] [--tag=NAME] RUN [RUN ...]", file=sys.stderr)
+        return 2
     merge = "--merge" in argv
     tag = next((a.split("=", 1)[1] for a in argv if a.startswith("--tag=")), "")
-    runs = [Path(a) for a in argv if not a.startswith("--")]
     results = [measure(r) for r in runs if (r / "summary.json").exists()]
     for r in results:
         save_series(r)
