@@ -82,6 +82,16 @@ class ReferenceStepper(StepperBase):
         g, dg, _, _ = self.degr(phi)
         return self.kin(g, dg, self.const.g_delta)
 
+    def node_f(self, phi: np.ndarray) -> np.ndarray:
+        """The mass factor f at the interior nodes, shape (ny−2, nx−2), from the node array φ: f(φ_n), the
+        paper's nodal mass (the hook an alternative mass treatment overrides, with ``phi_drive_v2``)."""
+        return self.f_of(phi[1:-1, 1:-1])[0]
+
+    def phi_drive_v2(self, vx: np.ndarray, vy: np.ndarray) -> np.ndarray:
+        """The |v|² of the φ equation's kinetic term ½f′|v|² at the interior nodes (node arrays in): a node's
+        own |v_n|², since its f depends on its own φ only."""
+        return vx[1:-1, 1:-1] ** 2 + vy[1:-1, 1:-1] ** 2
+
     def force(self, ux, uy, g_e):
         """∇·P(u, φ) at interior nodes with P = g_e ∂e/∂F at element centres."""
         F = element_F(ux, uy, self.grid.spacing)
@@ -174,15 +184,13 @@ class ReferenceStepper(StepperBase):
         # on the damaged band (see ``phi_band``), one step elsewhere
         F = element_F(ux, uy, h)
         e_node = node_mean(energy_on(self.energy, F, c.j_min))
-        g0, dg0, _, _ = self.degr(phi0[I])
-        f0, _ = self.kin(g0, dg0, c.g_delta)
-        v2 = vx[I] ** 2 + vy[I] ** 2
-        phi1, diss = self.phi_update(phi0, e_node, v2, dt, dtype)
+        f0 = self.node_f(phi0)
+        phi1, diss = self.phi_update(phi0, e_node, self.phi_drive_v2(vx, vy), dt, dtype)
         s.dissipated += diss
 
         # displacement: modified Beeman, two force evaluations
-        g1, dg1, _, _ = self.degr(phi1)
-        f1 = self.kin(g1, dg1, c.g_delta)[0][I]
+        g1 = self.degr(phi1)[0]
+        f1 = self.node_f(phi1)
         g_e = corner_mean(g1)
         rate = (f1 - f0) / dt  # (f(φ_{n+1}) − f(φ_n))/Δt
         eta = self.damping[1:-1][None, :]
