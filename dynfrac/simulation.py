@@ -46,8 +46,7 @@ from .io import (
 from .io.atomic import TMP_SUFFIX
 from .io.rundir import RunDirRefused
 from .kernels import Clock, check_backend, make_stepper
-from .diagnostics.budget import damping_power
-from .kernels.operators import discrete_energies
+from .kernels.observe import observed_energies
 from .setups import build_setup
 from .setups.relax import check_converged
 from .setups.kick import Kick
@@ -265,14 +264,15 @@ class Simulation:
         ex["x_tip"], ex["y_tip"], ex["v"] = tip.x, tip.y, v
         if np.isfinite(v) and t > TRANSIENT_TIME:  # skip the initial relaxation of the φ profile
             ex["v_max"] = max(ex.get("v_max", 0.0), v)
-        en = discrete_energies(state, self.params, self.grid)
-        # the budget's external terms (dynfrac.diagnostics.budget): damping power by the trapezoid rule
-        p_damp = damping_power(state, self.params, h, self._eta) if self._eta is not None else 0.0
+        # the energies and the budget's damping power (operators.discrete_energies, budget.damping_power) in one
+        # compiled pass: in NumPy they cost ≈ 45 steps per row at the paper's sizes
+        en = observed_energies(state, self.params, self.grid, self._eta)
+        p_damp = en["p_damp"]  # integrated by the trapezoid rule
         t_prev = ex.get("t_obs", t)
         ex["damped"] = ex.get("damped", 0.0) - 0.5 * (ex.get("p_damp", p_damp) + p_damp) * (t - t_prev)
         ex["p_damp"], ex["t_obs"] = p_damp, t
         ex.setdefault("treadmill", 0.0)
-        speed = float(np.sqrt(np.max(state.vx.astype(np.float64) ** 2 + state.vy.astype(np.float64) ** 2)))
+        speed = en["max_speed"]
         row = {"step": state.step, "t": t, "x_tip": tip.x, "y_tip": tip.y, "v": v,
                 "d_over_H": (tip.x - ex["x_tip0"]) / self.setup.height, "x_offset": ex["x0"],
                 "T": en["T"], "U": en["U"], "U_strain": en["U_strain"], "dissipated": state.dissipated,
@@ -402,7 +402,7 @@ class Simulation:
                     row = self._observe(state)
                     self._check_health(state, row)  # runaway
                     if self.setup.treadmill_shift(state, row["x_tip"], t=row["t"]):  # book the energy the shift exchanged
-                        after = discrete_energies(state, self.params, self.grid)
+                        after = observed_energies(state, self.params, self.grid)
                         state.extra["treadmill"] += row["T"] + row["U"] - after["T"] - after["U"]
                     stepper.damping = self.setup.damping_profile(state.extra["x0"], state.extra["x_tip"])
                     self._eta = stepper.damping

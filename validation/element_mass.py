@@ -40,6 +40,9 @@ from dynfrac.kernels.stencil import released_local
 import vanishing_mass as vm
 
 HERE = Path(__file__).resolve().parent
+#: |v| (c_s) anywhere above which a run counts as blown up. ``vanishing_mass.py`` uses 10 c_s; here broken
+#: nodes of almost no mass reach ≈ 10 c_s without diverging, so the time they pass 10 c_s is recorded apart.
+V_BLOWUP = 100.0
 W3 = np.array([[1.0, 2.0, 1.0], [2.0, 4.0, 2.0], [1.0, 2.0, 1.0]]) / 16.0
 
 
@@ -108,15 +111,17 @@ def run(mass: str, g_delta: float, dt: float, t_end: float) -> dict:
     energy = ElementMassStepper.energies if mass == "element" else _nodal_energies
     e0 = energy(st, s)
     ledger = [0.0]  # (T + U + D)(t) − (T + U)(0), μξ²: zero for an exact energy identity
-    vmax_broken, min_J, t_bad = 0.0, math.inf, math.nan
+    vmax_broken, min_J, t_bad, t_fast = 0.0, math.inf, math.nan, math.nan
     t0 = time.perf_counter()
     for n in range(nsamp):
         st.step(s, k)
         t = (n + 1) * k * dt
-        if not s.is_finite() or float(np.hypot(s.vx, s.vy).max()) > vm.V_BLOWUP:
+        v = np.hypot(s.vx, s.vy)
+        if not s.is_finite() or float(v.max()) > V_BLOWUP:
             t_bad = t
             break
-        v = np.hypot(s.vx, s.vy)
+        if math.isnan(t_fast) and float(v.max()) > vm.V_BLOWUP:
+            t_fast = t
         broken = s.phi < 0.1
         if broken.any():
             vmax_broken = max(vmax_broken, float(v[broken].max()))
@@ -128,6 +133,7 @@ def run(mass: str, g_delta: float, dt: float, t_end: float) -> dict:
         ledger.append(e["T"] + e["U"] + s.dissipated - e0["T"] - e0["U"])
     ok = math.isnan(t_bad)
     return {"mass": mass, "g_delta": g_delta, "dt": dt, "blew_up": not ok, "t_blowup": None if ok else t_bad,
+            "t_v_above_10": None if math.isnan(t_fast) else t_fast, "vmax": float(np.nanmax(np.hypot(s.vx, s.vy))),
             "vmax_broken": vmax_broken, "min_J": min_J,
             "tip_end": tips[-1] if ok else None,
             "area": float((s.phi < 0.5).sum()) * vm.GRID.spacing ** 2 if ok else None,
@@ -151,11 +157,15 @@ def main(argv=None) -> int:
             continue
         r = run(mass, gd, dt, a.t_end)
         out.append(r)
-        print(f"{mass:8s} g_δ={gd:.0e} Δt={dt:.1e}: blew up {r['blew_up']} (t {r['t_blowup']}), "
+        print(f"{mass:8s} g_δ={gd:.0e} Δt={dt:.1e}: blew up {r['blew_up']} (t {r['t_blowup']}; |v| > 10 at {r['t_v_above_10']}), "
               f"max broken |v| {r['vmax_broken']:.3g}, min J {r['min_J']:.3g}, tip end {r['tip_end']}, "
               f"area {r['area']}, energy ledger max {r['ledger_max']:.3g} of U0 {r['U0']:.4g}, {r['wall_s']:.0f} s", flush=True)
-    if not a.no_write:
-        (HERE / "element_mass.json").write_text(json.dumps(out, indent=1))
+    if not a.no_write:  # merged by case: a run of some cases replaces those and keeps the others
+        path = HERE / "element_mass.json"
+        key = lambda r: (r["mass"], r["g_delta"], r["dt"])  # noqa: E731
+        old = {key(r): r for r in json.loads(path.read_text())} if path.exists() else {}
+        old.update({key(r): r for r in out})
+        path.write_text(json.dumps([old[k] for k in sorted(old)], indent=1))
     return 0
 
 
