@@ -17,7 +17,8 @@ import matplotlib.pyplot as plt
 HERE = Path(__file__).resolve().parent
 STYLE = {"straight": ("o", "none", "tab:blue", "straight to d/H = 4"),
          "oscillating": ("s", "tab:orange", "tab:orange", "oscillating (v_c beside)"),
-         "tip-split": ("^", "tab:red", "tab:red", "tip-split")}
+         "tip-split": ("^", "tab:red", "tab:red", "tip-split"),
+         "unfinished": ("D", "none", "0.3", "straight so far, run stopped before d/H = 4 (d/H beside)")}
 
 
 def main() -> int:
@@ -27,18 +28,22 @@ def main() -> int:
     fig, ax = plt.subplots(figsize=(7.0, 4.6))
     seen = set()
     for r in runs:
-        m, fc, ec, lab = STYLE[r["state"]]
+        state = "unfinished" if r["state"] == "straight" and r["d_over_H"] < 3.9 else r["state"]
+        m, fc, ec, lab = STYLE[state]
         small = r["g_delta"] == 0.001
         x = r["height"] - (7.0 if small else 0.0)
         ax.plot(x, r["w_over_gamma0"], m, ms=5 if small else 9, mfc=fc, mec="k" if small else ec, mew=0.8 if small else 1.6,
-                label=None if r["state"] in seen else lab)
-        seen.add(r["state"])
+                label=None if state in seen else lab)
+        seen.add(state)
+        if state == "unfinished":
+            ax.annotate(f"d/H = {r['d_over_H']:.2f}", (x, r["w_over_gamma0"]), xytext=(-12, -16),
+                        textcoords="offset points", fontsize=8)
         if r["state"] == "oscillating" and r.get("v_c") and not small:
             ax.annotate(f"{r['v_c']:.3f}", (x, r["w_over_gamma0"]), xytext=(8, -3),
                         textcoords="offset points", fontsize=8)
     if any(r["g_delta"] == 0.001 for r in runs):
         ax.plot([], [], "o", ms=5, mfc="0.7", mec="k", mew=0.8, label="small, black edge: the same load at g_δ = 10⁻³")
-    ax.plot([300, 300], [2.5, 3.0], "*", ms=13, color="k", label="paper (H = 300ξ): 2.5 oscillates, 3.0 oscillates → splits")
+    ax.plot([307, 307], [2.5, 3.0], "*", ms=13, color="k", label="paper (H = 300ξ): 2.5 oscillates, 3.0 oscillates → splits")
     ax.set_xlabel("strip height H (ξ), W = 2H")
     ax.set_ylabel("load W/Γ0 (strip energy density over Γ0)")
     ax.set_xlim(40, 320)
