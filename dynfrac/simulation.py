@@ -265,7 +265,7 @@ class Simulation:
         if np.isfinite(v) and t > TRANSIENT_TIME:  # skip the initial relaxation of the φ profile
             ex["v_max"] = max(ex.get("v_max", 0.0), v)
         # the energies and the budget's damping power (operators.discrete_energies, budget.damping_power) in one
-        # compiled pass: in NumPy they cost ≈ 45 steps per row at the paper's sizes
+        # compiled pass: in NumPy they cost as much as ≈ 40 steps per row
         en = observed_energies(state, self.params, self.grid, self._eta)
         p_damp = en["p_damp"]  # integrated by the trapezoid rule
         t_prev = ex.get("t_obs", t)

@@ -1,7 +1,7 @@
 """The run's observation of the energies (``Simulation._observe``): ``operators.discrete_energies`` and
 ``diagnostics.budget.damping_power`` in one compiled, parallel pass over the state (``observe_kernels``).
 
-At the paper's sizes the NumPy definitions cost as much as ≈ 45 steps per row of the time series (measured
+At the paper's sizes the NumPy definitions cost as much as ≈ 40 steps per row of the time series (measured
 on a 1501 × 3001 strip, 2 threads: 65 % of the wall time in the observation at a row every 25 steps); this
 pass gives the same numbers (to round-off: the sums are taken in another order) in one read of the state.
 Units: energies in μξ² per unit thickness, the damping power in μξ²c_s/ξ, speeds in c_s.
