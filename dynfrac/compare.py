@@ -33,6 +33,7 @@ HUMAN = {
     "model.energy": ("energy", ""),
     "model.degradation": ("degradation", ""),
     "model.kinetic": ("f(φ)", ""),
+    "model.mass": ("mass", ""),
     "grid.height": ("H", "ξ"),
     "grid.width": ("W", "ξ"),
     "grid.spacing": (r"$\Delta$", "ξ"),

@@ -51,7 +51,7 @@ def _choices(section: str, key: str) -> list[str] | None:
     base, _ = _base_type(info.annotation)
     if typing.get_origin(base) is Literal:
         return list(typing.get_args(base))
-    if section == "model" and key in ("energy", "degradation", "kinetic"):
+    if section == "model" and key in ("energy", "degradation", "kinetic", "mass"):
         return _registry(key)
     return None
 

@@ -26,7 +26,7 @@ from .errors import ConfigError
 
 # --------------------------------------------------------------------------- registries
 def _registry(name: str) -> list[str]:
-    """The allowed names of model key ``name`` ('energy', 'degradation', 'kinetic'): its registry's keys."""
+    """The allowed names of model key ``name`` ('energy', 'degradation', 'kinetic', 'mass'): its registry's keys."""
     return sorted(MODEL_PARAMETERS[name].choices)
 
 
@@ -78,6 +78,7 @@ class ModelSection(_Section):
     energy: str = _model_field("energy")
     degradation: str = _model_field("degradation")
     kinetic: str = _model_field("kinetic")
+    mass: str = _model_field("mass")
     g_delta: float = _model_field("g_delta")
     e_c: float | None = _model_field("e_c")
     gamma0: float | None = _model_field("gamma0")

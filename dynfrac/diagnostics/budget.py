@@ -13,19 +13,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kernels.operators import laplacian
+from ..kernels.operators import laplacian, mass_factor
 
 
 def damping_power(state, params, spacing: float, eta_columns) -> float:
-    """P_damp = Σ_interior f(φ) η (∇²v)·v Δ² (≤ 0 for a damping that dissipates); ``eta_columns``: (nx,) η per column."""
+    """P_damp = Σ_interior f_n η (∇²v)·v Δ² (≤ 0 for a damping that dissipates); ``eta_columns``: (nx,) η per column."""
     eta = np.asarray(eta_columns, dtype=np.float64)
     if not np.any(eta):
         return 0.0
-    degr = params.physics.degradation.fn.py_func
-    kin = params.physics.kinetic.fn.py_func
-    phi = np.asarray(state.phi[1:-1, 1:-1], dtype=np.float64)
-    g, dg, _, _ = degr(phi)
-    f, _ = kin(g, dg, params.g_delta)
+    f = mass_factor(state.phi, params)[1:-1, 1:-1]
     vx, vy = (np.asarray(a, dtype=np.float64) for a in (state.vx, state.vy))
     lap_x, lap_y = laplacian(vx, spacing), laplacian(vy, spacing)
     w = f * eta[1:-1][None, :]

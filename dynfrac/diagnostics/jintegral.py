@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kernels.pointwise import energy_on, stress_on
-from ..kernels.operators import corner_mean, element_F
+from ..kernels.operators import corner_mean, element_F, mass_factor
 from ..model import ModelParameters
 
 
@@ -90,9 +90,8 @@ def _element_fields(state, params: ModelParameters, spacing: float, phase_field_
     ux, uy = _get(state, "ux"), _get(state, "uy")
     energy = params.physics.energy
     degr = params.physics.degradation.fn.py_func
-    kin = params.physics.kinetic.fn.py_func
     g, dg, w, _ = degr(phi)
-    f, _ = kin(g, dg, params.g_delta)
+    f = mass_factor(phi, params)
     F = element_F(ux, uy, h)
     g_e = corner_mean(g)
     P = tuple(g_e * p for p in stress_on(energy, F, params.j_min))

@@ -60,6 +60,10 @@ def _check_cuda() -> None:
 
 
 def _cpu(params, grid, dt, boundaries, damping, **kw):
+    if params.mass == "element":  # its own passes (dynfrac.kernels.cpu_element)
+        from .cpu_element import CpuElementStepper
+
+        return CpuElementStepper(params, grid, dt, boundaries, damping, **kw)
     from .cpu import CpuStepper
 
     return CpuStepper(params, grid, dt, boundaries, damping, **kw)
@@ -72,6 +76,9 @@ def _reference(params, grid, dt, boundaries, damping, **kw):
 
 
 def _cuda(params, grid, dt, boundaries, damping, **kw):
+    if params.mass == "element":
+        raise BackendUnavailable("backend 'cuda' has the nodal mass only: model.mass = 'element' runs on backends "
+                                 "cpu and reference")
     try:
         from .cuda import CudaStepper
     except ImportError as exc:  # pragma: no cover - depends on the machine

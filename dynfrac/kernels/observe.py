@@ -32,7 +32,7 @@ def observed_energies(state: State, params: ModelParameters, grid: Grid, eta_col
     eta = np.zeros(grid.nx) if eta_columns is None else np.ascontiguousarray(eta_columns, dtype=np.float64)
     out = np.zeros(6)
     _module(params).observe(state.phi, state.ux, state.uy, state.vx, state.vy, eta, float(h),
-                            float(params.j_min), float(params.g_delta), out)
+                            float(params.j_min), float(params.g_delta), params.mass == "element", out)
     h2 = h * h
     T, Us, Ug, Uw = 0.5 * out[0] * h2, out[1] * h2, 0.5 * params.kappa * out[2], out[3] * params.ec * h2
     return {"T": float(T), "U_strain": float(Us), "U_grad": float(Ug), "U_w": float(Uw), "U": float(Us + Ug + Uw),

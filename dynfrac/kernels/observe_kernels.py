@@ -20,11 +20,23 @@ energy_fn = stress_fn = degr_fn = kin_fn = None
 T_, US_, UG_, UW_, PD_, V2_ = range(6)
 
 
+@numba.njit(nogil=True, inline="always")
+def _gbar(phi, j, i):  # pragma: no cover - compiled
+    """ḡ of interior node (j, i): the node mean of its elements' g_e (``operators.mass_factor``, its order)."""
+    acc = 0.0
+    for m in range(j - 1, j + 1):
+        for n in range(i - 1, i + 1):
+            acc += 0.25 * (degr_fn(np.float64(phi[m, n]))[0] + degr_fn(np.float64(phi[m, n + 1]))[0]
+                           + degr_fn(np.float64(phi[m + 1, n]))[0] + degr_fn(np.float64(phi[m + 1, n + 1]))[0])
+    return 0.25 * acc
+
+
 @numba.njit(parallel=True, nogil=True)
-def observe(phi, ux, uy, vx, vy, eta, h, j_min, g_delta, out):  # pragma: no cover - compiled
+def observe(phi, ux, uy, vx, vy, eta, h, j_min, g_delta, element, out):  # pragma: no cover - compiled
     """out[:] = (Σ f|v|², Σ_e g_e e(F_e), Σ_edges (Δφ)², Σ w, Σ_interior f η (∇²v)·v, max |v|²) over the node
-    arrays (any float dtype, evaluated in float64); ``eta``: (nx,) damping per column. Sums are per unit area
-    of the grid (the caller multiplies by Δ² and the constants)."""
+    arrays (any float dtype, evaluated in float64); ``eta``: (nx,) damping per column; ``element``: f of the
+    interior nodes is the element mass's, f(ḡ_n) (``operators.mass_factor``). Sums are per unit area of the
+    grid (the caller multiplies by Δ² and the constants)."""
     ny, nx = phi.shape
     inv = 0.5 / h
     ih2 = 1.0 / (h * h)
@@ -35,6 +47,8 @@ def observe(phi, ux, uy, vx, vy, eta, h, j_min, g_delta, out):  # pragma: no cov
             p = np.float64(phi[j, i])
             g, dg, w, _ = degr_fn(p)
             f, _ = kin_fn(g, dg, g_delta)
+            if element and 0 < j < ny - 1 and 0 < i < nx - 1:
+                f = kin_fn(_gbar(phi, j, i), 0.0, g_delta)[0]
             ax, ay = np.float64(vx[j, i]), np.float64(vy[j, i])
             v2 = ax * ax + ay * ay
             T += f * v2

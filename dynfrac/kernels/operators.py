@@ -52,19 +52,37 @@ def divergence(Pxx, Pxy, Pyx, Pyy, h: float):
     return div(Pxx, Pxy), div(Pyx, Pyy)
 
 
+def mass_factor(phi: np.ndarray, params: ModelParameters) -> np.ndarray:
+    """The mass factor f_n at every node, shape of ``phi`` (float64), as ``params.mass`` says:
+
+    'nodal' — f(g(φ_n)) (the paper's); 'element' — f(ḡ_n) at the interior nodes, ḡ_n = node mean of the
+    elements' g_e = corner mean of g, i.e. Σ_a w_na g(φ_a) with w = 4, 2, 1 over 16 on the node's 3 × 3 nodes
+    (boundary nodes, which carry no equation of motion, keep their nodal f).
+    """
+    degr = params.physics.degradation.fn.py_func
+    kin = params.physics.kinetic.fn.py_func
+    p = np.asarray(phi, dtype=np.float64)
+    g, dg, _, _ = degr(p)
+    f, _ = kin(g, dg, params.g_delta)
+    f = np.array(f, dtype=np.float64) * np.ones_like(p)
+    if params.mass == "element":
+        gbar = node_mean(corner_mean(g))
+        f[1:-1, 1:-1] = kin(gbar, np.zeros_like(gbar), params.g_delta)[0]
+    return f
+
+
 def discrete_energies(s: State, params: ModelParameters, grid: Grid) -> dict[str, float]:
     """The discrete energies whose gradient the scheme is (per unit thickness, μξ²).
 
-    T = Σ_nodes ½ f(φ)|v|² Δ²; U_strain = Σ_elements g_e e(F_e) Δ²;
+    T = Σ_nodes ½ f_n|v|² Δ² (f_n: ``mass_factor``); U_strain = Σ_elements g_e e(F_e) Δ²;
     U_grad = Σ_edges ½ κ (φ_a − φ_b)²; U_w = Σ_nodes w(φ) e_c Δ².
     """
     h = grid.spacing
     energy = params.physics.energy
     degr = params.physics.degradation.fn.py_func
-    kin = params.physics.kinetic.fn.py_func
     phi = s.phi.astype(np.float64)
     g, dg, w, _ = degr(phi)
-    f, _ = kin(g, dg, params.g_delta)
+    f = mass_factor(phi, params)
     F = element_F(s.ux.astype(np.float64), s.uy.astype(np.float64), h)
     E = energy_on(energy, F, params.j_min)
     T = 0.5 * float(np.sum(f * (s.vx.astype(np.float64) ** 2 + s.vy.astype(np.float64) ** 2))) * h * h

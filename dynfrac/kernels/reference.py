@@ -18,7 +18,7 @@ import numpy as np
 
 from ..model import ModelParameters
 from .common import MIRROR, Boundaries, Grid, State, StepperBase, band_from_row_minima
-from .operators import corner_mean, discrete_energies, divergence, element_F, laplacian, node_mean
+from .operators import corner_mean, discrete_energies, divergence, element_F, laplacian, mass_factor, node_mean
 from .pointwise import energy_on, stress_on
 from .stencil import beeman_u, beeman_v, phi_euler, phi_rate, released_local
 
@@ -83,13 +83,22 @@ class ReferenceStepper(StepperBase):
         return self.kin(g, dg, self.const.g_delta)
 
     def node_f(self, phi: np.ndarray) -> np.ndarray:
-        """The mass factor f at the interior nodes, shape (ny−2, nx−2), from the node array φ: f(φ_n), the
-        paper's nodal mass (the hook an alternative mass treatment overrides, with ``phi_drive_v2``)."""
+        """The mass factor f_n at the interior nodes, shape (ny−2, nx−2), from the node array φ
+        (``operators.mass_factor``): f(φ_n), the paper's nodal mass, or with ``model.mass = "element"`` f of
+        the mean g_e of the node's four elements."""
+        if self.params.mass == "element":
+            return mass_factor(phi, self.params)[1:-1, 1:-1]
         return self.f_of(phi[1:-1, 1:-1])[0]
 
     def phi_drive_v2(self, vx: np.ndarray, vy: np.ndarray) -> np.ndarray:
-        """The |v|² of the φ equation's kinetic term ½f′|v|² at the interior nodes (node arrays in): a node's
-        own |v_n|², since its f depends on its own φ only."""
+        """The |v|² of the φ equation's kinetic term ½f′|v|² at the interior nodes (node arrays in): with the
+        nodal mass a node's own |v_n|² (its f depends on its own φ only); with the element mass
+        ∂T/∂φ_a = ½ f′(φ_a) Σ_n w_na |v_n|² over the interior nodes n whose f_n holds φ_a (w = 4, 2, 1 over 16:
+        the node mean of the corner mean of |v|², boundary nodes counted as 0)."""
+        if self.params.mass == "element":
+            v2 = np.zeros(vx.shape)
+            v2[1:-1, 1:-1] = vx[1:-1, 1:-1] ** 2 + vy[1:-1, 1:-1] ** 2
+            return node_mean(corner_mean(v2))
         return vx[1:-1, 1:-1] ** 2 + vy[1:-1, 1:-1] ** 2
 
     def force(self, ux, uy, g_e):
@@ -107,9 +116,10 @@ class ReferenceStepper(StepperBase):
         kap = c.kappa if diffuse is None else np.where(diffuse, c.kappa, 0.0)[:, None]
         return phi_rate.py_func(kap, laplacian(phi, h), dg, e_node, dw, c.e_c, df, v2)
 
-    def phi_update(self, phi0, e_node, v2, dt, dtype):
-        """φ_{n+1} from φ_n (node array) with e_node, |v|² (interior arrays) frozen; returns
-        (φ_{n+1} rounded to ``dtype`` as float64, the energy the update dissipated, ``booked_dissipation``)."""
+    def phi_update(self, phi0, e_node, v2, dt, dtype, v2_own=None):
+        """φ_{n+1} from φ_n (node array) with e_node, the drive's |v|² ``v2`` (``phi_drive_v2``) and the nodes'
+        own |v|² ``v2_own`` (default: ``v2``; interior arrays) frozen; returns (φ_{n+1} rounded to ``dtype`` as
+        float64, the energy the update dissipated, ``booked_dissipation``)."""
         c, k = self.const, self.phi_substeps
         I = (slice(1, -1), slice(1, -1))
 
@@ -140,11 +150,11 @@ class ReferenceStepper(StepperBase):
                 new[0], new[-1] = sub[0], sub[-1]
                 sub = new
             phi1[ja:jb] = sub[1:-1]
-        return phi1, self.booked_dissipation(phi0, phi1, e_node, v2)
+        return phi1, self.booked_dissipation(phi0, phi1, e_node, v2 if v2_own is None else v2_own)
 
     def booked_dissipation(self, phi0, phi1, e_node, v2) -> float:
-        """The energy a φ update φ0 → φ1 (node arrays) released, u and the momentum f v frozen (e_node, |v|²:
-        interior arrays), μξ² per unit thickness:
+        """The energy a φ update φ0 → φ1 (node arrays) released, u and the momentum f v frozen (e_node and the
+        nodes' own |v|²: interior arrays; f0, f1: ``node_f`` of φ0, φ1), μξ² per unit thickness:
 
             D = Δ² Σ_interior [−Δg e_node − Δw e_c + ½|v|² f0 (f1 − f0)/f1] − ½κ Σ_edges [(φ1_a − φ1_b)² − (φ0_a − φ0_b)²],
 
@@ -156,9 +166,8 @@ class ReferenceStepper(StepperBase):
         c, h = self.const, self.grid.spacing
         I = (slice(1, -1), slice(1, -1))
         g0, dg0, w0, _ = self.degr(phi0[I])
-        f0, _ = self.kin(g0, dg0, c.g_delta)
         g1, dg1, w1, _ = self.degr(phi1[I])
-        f1, _ = self.kin(g1, dg1, c.g_delta)
+        f0, f1 = self.node_f(phi0), self.node_f(phi1)
         local = released_local.py_func(g0, g1, w0, w1, f0, 1.0 / f1, f1, e_node, c.e_c, v2)
 
         # horizontal edges of interior rows, vertical edges of interior columns
@@ -185,7 +194,8 @@ class ReferenceStepper(StepperBase):
         F = element_F(ux, uy, h)
         e_node = node_mean(energy_on(self.energy, F, c.j_min))
         f0 = self.node_f(phi0)
-        phi1, diss = self.phi_update(phi0, e_node, self.phi_drive_v2(vx, vy), dt, dtype)
+        phi1, diss = self.phi_update(phi0, e_node, self.phi_drive_v2(vx, vy), dt, dtype,
+                                     vx[I] ** 2 + vy[I] ** 2)
         s.dissipated += diss
 
         # displacement: modified Beeman, two force evaluations

@@ -1,5 +1,5 @@
 """The physics, pointwise: strain energies, degradation functions, parameters."""
-from .degradation import DEGRADATIONS, KINETICS, DegradationSet, Kinetic
+from .degradation import DEGRADATIONS, KINETICS, MASSES, DegradationSet, Kinetic, MassTreatment
 from .energies import ENERGIES, StrainEnergy
 from .parameters import (
     MODEL_PARAMETERS,
@@ -17,6 +17,8 @@ from .parameters import (
 __all__ = [
     "DEGRADATIONS",
     "KINETICS",
+    "MASSES",
+    "MassTreatment",
     "ENERGIES",
     "DegradationSet",
     "Kinetic",

@@ -7,7 +7,9 @@ A *degradation set* returns ``(g, g', w, w')`` at φ:
   g -- elastic degradation (P = g ∂e/∂F), g(1) = 1, g(0) = 0
   w -- failure-threshold function (energy w(φ) e_c), w(1) = 0, w(0) = 1
 A *kinetic degradation* returns ``(f, f')`` from ``(g, g', g_delta)``: the
-mass density is ρ f(φ).
+mass density is ρ f(φ). A *mass treatment* (``MASSES``) says where the scheme
+evaluates it: at the node's own φ (the paper's) or from the g_e of the node's
+four elements.
 
 Adding a set: write one function below and add it to ``DEGRADATIONS``
 (or ``KINETICS``); nothing else in the code needs to change.
@@ -89,4 +91,26 @@ KINETICS: dict[str, Kinetic] = {
     "g_delta": Kinetic(
         "g_delta", kinetic_g_delta, lambda gd: gd / (1.0 + gd), "f = (g + g_δ)/(1 + g_δ)"
     ),
+}
+
+
+@dataclass(frozen=True)
+class MassTreatment:
+    """Where the scheme evaluates a node's mass factor f_n (``model.mass``).
+
+    ``g_delta_min``: the smallest g_δ (kinetic 'g_delta') that runs with it — below, nearly massless broken
+    nodes diverge at any Δt (validation/vanishing_mass.md for 'nodal', validation/element_mass.md for
+    'element').
+    """
+
+    name: str
+    description: str
+    g_delta_min: float
+
+
+MASSES: dict[str, MassTreatment] = {
+    "nodal": MassTreatment("nodal", "f_n = f(g(φ_n)), the node's own φ (the paper's scheme)", 1e-3),
+    "element": MassTreatment(
+        "element", "f_n = f(ḡ_n), ḡ_n = the mean of the g_e of the node's four elements (the weights its "
+                   "stiffness is built from: 4, 2, 1 over 16 on its 3 × 3 nodes)", 1e-4),
 }

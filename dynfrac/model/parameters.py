@@ -25,14 +25,15 @@ from typing import Any
 import numpy as np
 from scipy.integrate import quad
 
-from .degradation import DEGRADATIONS, KINETICS, DegradationSet, Kinetic
+from .degradation import DEGRADATIONS, KINETICS, MASSES, DegradationSet, Kinetic
 from .energies import ENERGIES, StrainEnergy, strain_energy
 from .stability import SAFETY, auto_fraction, StabilityLimits, elastic_limit, light_mass_limit, substeps_for
 
 
-#: Smallest g_δ accepted for kinetic 'g_delta': below it broken nodes blow up whatever Δt
-#: (validation/vanishing_mass.md: g_δ ≤ 3e-4 diverged at every Δt from 9e-5 to 3.2e-3).
-G_DELTA_MIN = 1e-3
+#: Smallest g_δ accepted for kinetic 'g_delta' with the paper's nodal mass: below it broken nodes blow up
+#: whatever Δt (validation/vanishing_mass.md: g_δ ≤ 3e-4 diverged at every Δt from 9e-5 to 3.2e-3). With
+#: ``mass = "element"`` the bound is ``MASSES["element"].g_delta_min`` (1e-4; validation/element_mass.md).
+G_DELTA_MIN = MASSES["nodal"].g_delta_min
 
 
 class ParameterError(ValueError):
@@ -128,9 +129,16 @@ MODEL_PARAMETERS: dict[str, ParamSpec] = {s.name: s for s in (
         choices=KINETICS,
     ),
     ParamSpec(
+        "mass", "nodal",
+        "Where the mass factor is evaluated: 'nodal' (f(φ_n) at each node, the paper's scheme) or 'element' "
+        "(f of the mean g_e of the node's four elements, consistent with its stiffness: runs g_δ down to 1e-4; "
+        "backends cpu and reference).",
+        choices=MASSES,
+    ),
+    ParamSpec(
         "g_delta", 1e-2,
-        "g_δ of the 'g_delta' kinetic degradation (mass floor g_δ/(1+g_δ)); values below 1e-3 diverge at any dt "
-        "and are refused.",
+        "g_δ of the 'g_delta' kinetic degradation (mass floor g_δ/(1+g_δ)); values below 1e-3 (1e-4 with "
+        "mass = 'element') diverge at any dt and are refused.",
         lo=0.0, hi=1000.0, lo_open=False,
     ),
     ParamSpec(
@@ -227,6 +235,7 @@ class ModelParameters:
     energy: str = _P["energy"].default
     degradation: str = _P["degradation"].default
     kinetic: str = _P["kinetic"].default
+    mass: str = _P["mass"].default
     e_c: float | None = _P["e_c"].default
     gamma0: float | None = _P["gamma0"].default
     beta: float = _P["beta"].default
@@ -259,12 +268,18 @@ class ModelParameters:
         object.__setattr__(self, "_ec", ec)
         _P["beta"].check(self.beta)
         _P["g_delta"].check(self.g_delta)
-        if self.kinetic == "g_delta" and self.g_delta < G_DELTA_MIN and not allow_unstable_g_delta:
+        gd_min = MASSES[self.mass].g_delta_min
+        if self.kinetic == "g_delta" and self.g_delta < gd_min and not allow_unstable_g_delta:
             raise ParameterError(
                 "model.g_delta",
-                f"{self.g_delta:g} is unstable at any time step: must be ≥ {G_DELTA_MIN:g} with kinetic 'g_delta' "
-                "(nearly massless broken nodes diverge; see validation/vanishing_mass.md)",
+                f"{self.g_delta:g} is unstable at any time step: must be ≥ {gd_min:g} with kinetic 'g_delta' and "
+                f"mass '{self.mass}' (nearly massless broken nodes diverge; see validation/"
+                f"{'vanishing_mass' if self.mass == 'nodal' else 'element_mass'}.md)",
             )
+        if self.mass == "element" and self.kinetic == "g" and not allow_unstable_g_delta:
+            raise ParameterError("model.mass", "'element' with kinetic 'g' (no mass floor) diverges "
+                                               "(validation/element_mass.md); use kinetic 'g_delta' with g_delta ≥ "
+                                               f"{gd_min:g}")
         _P["j_min"].check(self.j_min)
 
     # pickling: ``physics`` holds functions (lambdas among them) that do not pickle; it is resolved again
@@ -322,8 +337,13 @@ class ModelParameters:
         strains = (0.0, float(strain)) if strain else (0.0,)
         elastic = elastic_limit(self.physics.energy, spacing, strains, self.j_min, beeman_stability_constant())
         diffusion = spacing * spacing / (4.0 * self.chi * self.kappa)
-        light = min(elastic, light_mass_limit(self.physics.energy, spacing, self.mass_floor, strains, self.j_min,
-                                              beeman_stability_constant()))
+        if self.mass == "element":
+            # a node's mass is kin(mean g_e of its elements) ≥ ¼ Σ_e g_e/(1 + g_δ) + floor, its stiffness Σ_e g_e k_e:
+            # their ratio is at most (1 + g_δ) times the intact node's (validation/element_mass.md)
+            light = elastic / math.sqrt(1.0 + max(self.g_delta, 0.0)) if self.kinetic == "g_delta" else elastic
+        else:
+            light = min(elastic, light_mass_limit(self.physics.energy, spacing, self.mass_floor, strains,
+                                                  self.j_min, beeman_stability_constant()))
         return StabilityLimits(elastic, diffusion, light, int(phi_substeps))
 
     def auto_time_step(self, spacing: float, strain: float = 0.0) -> tuple[float, int]:
@@ -367,6 +387,7 @@ class ModelParameters:
             "energy": self.energy,
             "degradation": self.degradation,
             "kinetic": self.kinetic,
+            "mass": self.mass,
             "e_c": self._ec,
             "beta": self.beta,
             "g_delta": self.g_delta,

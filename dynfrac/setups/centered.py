@@ -70,7 +70,7 @@ from ..diagnostics.jintegral import gamma_from_dissipation, j_integral
 from ..diagnostics.tip import locate_tip
 from ..kernels.common import Boundaries, State
 from ..kernels.pointwise import energy_on
-from ..kernels.operators import corner_mean, element_F
+from ..kernels.operators import corner_mean, element_F, mass_factor
 from ..model import ModelParameters
 from .base import DampingBands, Setup, crack_profile
 
@@ -99,7 +99,7 @@ def box_energy(arrays, params: ModelParameters, spacing: float, centre, box: flo
     get = (lambda k: arrays[k]) if isinstance(arrays, dict) else (lambda k: getattr(arrays, k))
     phi, ux, uy, vx, vy = (np.asarray(get(k), dtype=np.float64) for k in ("phi", "ux", "uy", "vx", "vy"))
     g, dg, _, _ = params.physics.degradation.fn.py_func(phi)
-    f, _ = params.physics.kinetic.fn.py_func(g, dg, params.g_delta)
+    f = mass_factor(phi, params)
     U = corner_mean(g) * energy_on(params.physics.energy, element_F(ux, uy, h), params.j_min)
     T = corner_mean(0.5 * f * (vx * vx + vy * vy))
     ny, nx = U.shape

@@ -66,7 +66,7 @@ def _category(row) -> str:
 HUMAN_NAMES = {
     "loading.w_over_gamma0": "W/Γ0", "loading.delta_y": "δ_y/ξ", "model.g_delta": "g_δ", "model.beta": "β",
     "model.e_c": "e_c/μ", "model.gamma0": "Γ0/μξ", "model.energy": "energy", "model.degradation": "degradation",
-    "model.kinetic": "kinetic f", "grid.height": "H/ξ", "grid.width": "W/ξ", "grid.spacing": "Δ/ξ",
+    "model.kinetic": "kinetic f", "model.mass": "mass", "grid.height": "H/ξ", "grid.width": "W/ξ", "grid.spacing": "Δ/ξ",
     "time.dt": "Δt", "run.dtype": "precision", "setup.noise": "noise/ξ", "damping.eta": "η",
 }
 

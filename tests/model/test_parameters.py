@@ -302,7 +302,7 @@ def test_g_delta_min_is_enforced_on_construction_only_for_kinetic_g_delta():
         ModelParameters(g_delta=1e-9)
     assert info.value.field == "model.g_delta" and "\n" not in str(info.value)
     assert str(info.value) == ("model.g_delta: 1e-09 is unstable at any time step: must be ≥ 0.001 with kinetic "
-                               "'g_delta' (nearly massless broken nodes diverge; see validation/vanishing_mass.md)")
+                               "'g_delta' and mass 'nodal' (nearly massless broken nodes diverge; see validation/vanishing_mass.md)")
     assert ModelParameters(g_delta=G_DELTA_MIN).g_delta == G_DELTA_MIN
     for kinetic in ("g", "one"):
         assert ModelParameters(kinetic=kinetic, g_delta=1e-9).g_delta == 1e-9
