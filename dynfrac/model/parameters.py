@@ -34,6 +34,9 @@ from .stability import SAFETY, auto_fraction, StabilityLimits, elastic_limit, li
 #: whatever Δt (validation/vanishing_mass.md: g_δ ≤ 3e-4 diverged at every Δt from 9e-5 to 3.2e-3). With
 #: ``mass = "element"`` the bound is ``MASSES["element"].g_delta_min`` (1e-4; validation/element_mass.md).
 G_DELTA_MIN = MASSES["nodal"].g_delta_min
+#: The mass floor whose light-mass limit bounds Δt with ``mass = "element"`` (that of g_δ = 1e-2, whatever g_δ:
+#: see ``ModelParameters.stability_limits``)
+ELEMENT_MASS_FLOOR = 1e-2 / (1.0 + 1e-2)
 
 
 class ParameterError(ValueError):
@@ -337,10 +340,15 @@ class ModelParameters:
         strains = (0.0, float(strain)) if strain else (0.0,)
         elastic = elastic_limit(self.physics.energy, spacing, strains, self.j_min, beeman_stability_constant())
         diffusion = spacing * spacing / (4.0 * self.chi * self.kappa)
-        if self.mass == "element":
-            # a node's mass is kin(mean g_e of its elements) ≥ ¼ Σ_e g_e/(1 + g_δ) + floor, its stiffness Σ_e g_e k_e:
-            # their ratio is at most (1 + g_δ) times the intact node's (validation/element_mass.md)
-            light = elastic / math.sqrt(1.0 + max(self.g_delta, 0.0)) if self.kinetic == "g_delta" else elastic
+        if self.mass == "element" and self.kinetic != "one":
+            # A node's mass kin(mean g_e of its elements) and its stiffness Σ_e g_e k_e vanish together, so the
+            # linear lattice is as stable as the intact one (Gershgorin: ratio ≤ (1 + g_δ) × the intact node's).
+            # What limits Δt is nonlinear: nearly massless broken nodes flung by momentum conservation as their
+            # mass drops (validation/element_mass.md). Measured on the default strip at g_δ = 1e-4: the nodal
+            # light-mass limit at g_δ = 1e-2 (0.0169) is stable and 0.4× of it accurate; 1.9× of it is still
+            # stable, 4.8× blows up. That limit is the element mass's.
+            light = min(elastic, light_mass_limit(self.physics.energy, spacing, ELEMENT_MASS_FLOOR, strains,
+                                                  self.j_min, beeman_stability_constant()))
         else:
             light = min(elastic, light_mass_limit(self.physics.energy, spacing, self.mass_floor, strains,
                                                   self.j_min, beeman_stability_constant()))
