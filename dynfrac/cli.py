@@ -178,7 +178,7 @@ def _execute(cfg, out, resume=False, force=False) -> int:
     print(f"dynfrac: {st}: {summary['reason']}; step {summary['step']}, t = {summary['t']:.2f}, "
           f"d/H = {d if d is None else round(d, 3)}, v/c_s = {v if v is None else round(v, 3)}, "
           f"v_max = {summary.get('v_max', float('nan')):.3f}", file=sys.stderr)
-    if st in ("non-finite", "runaway"):
+    if st in ("non-finite", "runaway", "error"):
         return EXIT_STOPPED
     if st == "interrupted":
         return EXIT_INTERRUPTED

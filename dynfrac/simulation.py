@@ -16,6 +16,7 @@ Usage::
 """
 from __future__ import annotations
 
+import copy
 import csv
 import math
 import os
@@ -379,28 +380,39 @@ class Simulation:
         bar = self._progress(state)
         self.status, reason = "running", ""
         steps_done = 0
+        stepping = observing = False
+        pending = bool(state.extra.pop("pending_tick", False))
         with _Signals() as sigs:
             try:
                 while True:
-                    stop = self._stop_reason(state, wall0)
-                    if stop:
-                        self.status, reason = stop
-                        break
-                    if sigs.received is not None:
-                        self.status = "interrupted"
-                        reason = f"signal {signal.Signals(sigs.received).name}"
-                        break
-                    n = self.every - state.step % self.every
-                    if cfg.run.max_steps is not None:
-                        n = min(n, cfg.run.max_steps - state.step)
-                    t_tick = _time.perf_counter()
-                    with np.errstate(all="ignore"):  # a blow-up is reported once, by _check_health
-                        stepper.step(state, n)
-                    steps_done += n
+                    if pending:  # the tick a failure interrupted after its step (see below): finish it, no step
+                        n = state.step % self.every or self.every
+                        t_tick = _time.perf_counter()
+                    else:
+                        stop = self._stop_reason(state, wall0)
+                        if stop:
+                            self.status, reason = stop
+                            break
+                        if sigs.received is not None:
+                            self.status = "interrupted"
+                            reason = f"signal {signal.Signals(sigs.received).name}"
+                            break
+                        n = self.every - state.step % self.every
+                        if cfg.run.max_steps is not None:
+                            n = min(n, cfg.run.max_steps - state.step)
+                        t_tick = _time.perf_counter()
+                        stepping = True
+                        with np.errstate(all="ignore"):  # a blow-up is reported once, by _check_health
+                            stepper.step(state, n)
+                        stepping = False
+                        steps_done += n
+                    pending = False
+                    observing, extra0 = True, copy.deepcopy(state.extra)  # what the observation may change
                     self.hooks.call("after_step", self, state)
                     self._check_health(state)  # non-finite values, before any diagnostic meets them
                     row = self._observe(state)
                     self._check_health(state, row)  # runaway
+                    observing = False  # from here on the tick changes the fields (shift, kick)
                     if self.setup.treadmill_shift(state, row["x_tip"], t=row["t"]):  # book the energy the shift exchanged
                         after = observed_energies(state, self.params, self.grid)
                         state.extra["treadmill"] += row["T"] + row["U"] - after["T"] - after["U"]
@@ -411,7 +423,8 @@ class Simulation:
                     if ts is not None:
                         self.hooks.call("before_row", self, row)
                         ts.append(self._row(row))
-                        if fw is not None and self._snapshot_due(state.step, n):
+                        if (fw is not None and self._snapshot_due(state.step, n)
+                                and not (fw.count and fw.steps()[-1] == state.step)):  # (a finished pending tick)
                             fw.append(state, row["t"], state.step, state.extra["x0"])
                         if state.step % ck_every == 0 or _time.perf_counter() - last_ck_wall > cfg.output.checkpoint_wall_seconds:
                             self._checkpoint(state)
@@ -419,6 +432,20 @@ class Simulation:
                     self._update_progress(bar, row, n, _time.perf_counter() - t_tick)
             except RunStopped as exc:
                 self.status, reason = exc.status, str(exc)
+                self.log(f"run stopped: {reason}")
+            except Exception as exc:
+                # A failure after a completed step, in its observation (a diagnostic): the fields are whole and
+                # state.extra is restored to what the step left, so the state is checkpointed below marked
+                # ``pending_tick`` and --resume first finishes that tick — bitwise as if nothing had happened.
+                # Inside a step, or once the tick has changed the fields, the last checkpoint stands.
+                if stepping or not observing or not state.is_finite():
+                    raise
+                state.extra.clear()
+                state.extra.update(extra0)
+                state.extra["pending_tick"] = True
+                self.status = "error"
+                reason = (f"{type(exc).__name__} after step {state.step}, t = {self.clock.now(state):.6g}: {exc} "
+                          f"(the state of step {state.step} is checkpointed: --resume continues from it)")
                 self.log(f"run stopped: {reason}")
             finally:
                 if bar is not None:

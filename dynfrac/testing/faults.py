@@ -15,6 +15,8 @@ Counts are per ``run()`` call (a resumed run counts afresh). NAME:
   kill-during-timeseries:N  SIGKILL after writing half of the N-th time-series row
   kill-during-summary:N     SIGKILL with summary.json written under its temporary name, before the rename
   nan-at-step:S             set v_x of the centre node to NaN at the first tick ending at step ≥ S
+  raise-after-step:S        raise a RuntimeError after the first tick ending at step ≥ S (a failing diagnostic
+                            or output stage: the state is whole)
   enospc-after-bytes:B[:P]  writes under the run directory (to paths containing P, if given) fail with
                             ENOSPC once B bytes were written (stands in for a full disk where a small
                             filesystem cannot be mounted)
@@ -53,9 +55,9 @@ class Faults:
             return
         name, _, n = spec.partition(":")
         n, _, where = n.partition(":") if name == "enospc-after-bytes" else (n, "", "")
-        if name not in (*self.KILLS, "nan-at-step", "enospc-after-bytes") or not n.strip().isdigit():
+        if name not in (*self.KILLS, "nan-at-step", "raise-after-step", "enospc-after-bytes") or not n.strip().isdigit():
             log(f"{FAULT_ENV}={spec!r} ignored: expected NAME:N with NAME one of "
-                f"{', '.join((*self.KILLS, 'nan-at-step', 'enospc-after-bytes'))}")
+                f"{', '.join((*self.KILLS, 'nan-at-step', 'raise-after-step', 'enospc-after-bytes'))}")
             return
         self.name, self.n = name, int(n)
         log(f"fault injection armed: {spec}")
@@ -94,6 +96,9 @@ class Faults:
         if self.name == "nan-at-step" and self.count == 0 and state.step >= self.n:
             self.count = 1
             state.vx[state.vx.shape[0] // 2, state.vx.shape[1] // 2] = np.nan
+        if self.name == "raise-after-step" and self.count == 0 and state.step >= self.n:
+            self.count = 1
+            raise RuntimeError(f"injected fault after step {state.step}")
 
     def on_end(self, sim) -> None:
         self.disarm()
