@@ -299,6 +299,12 @@ def load_latest_checkpoint(
         stored = meta.get("config_hash")
         if expected_hash is not None and stored != expected_hash:
             keys, note = _differing_keys(meta, expected_config)
+            if not keys and note == _SAME_VALUES:
+                # written by an older version: its configuration, read today (keys added since take their
+                # defaults, which are the old behaviour), is the current one key for key
+                report.append(f"{path.name}: configuration hash of an older dynfrac; every key equal — resuming")
+                report.append(f"{path.name}: resumed from step {state.step}")
+                return LoadedCheckpoint(state, meta, path, report)
             if not force:
                 raise CheckpointMismatch(path, keys, stored, expected_hash, note)
             what = ", ".join(keys) if keys else (note or "unknown keys")
@@ -321,4 +327,8 @@ def _differing_keys(meta: dict, expected_config) -> tuple[list[str], str]:
     except ConfigError as e:
         return [], f"the stored configuration no longer validates: {e}"
     keys = diff_configs(stored, expected_config, hashed_only=True)
-    return keys, "" if keys else "hash differs but no key does (hash scheme changed?)"
+    return keys, "" if keys else _SAME_VALUES
+
+
+#: ``_differing_keys``' note when the stored configuration, read by this version, equals the current one
+_SAME_VALUES = "hash differs but no key does (hash scheme changed?)"

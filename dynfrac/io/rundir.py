@@ -342,7 +342,7 @@ def plan_run_dir(path: str | Path, config, *, resume: bool = False, force: bool 
     Raises :class:`RunDirRefused`, :class:`ConfigMismatch` or
     :class:`~dynfrac.io.checkpoint.CheckpointMismatch` (each a one-line message).
     """
-    from .checkpoint import CheckpointMismatch, _differing_keys
+    from .checkpoint import _SAME_VALUES, CheckpointMismatch, _differing_keys
     from ..config import ConfigError, config_hash, diff_configs, load_config
 
     p = Path(path)
@@ -386,5 +386,6 @@ def plan_run_dir(path: str | Path, config, *, resume: bool = False, force: bool 
         if got is not None and got[1].get("config_hash") != chash:
             ck, meta = got
             ckeys, note = _differing_keys(meta, config)
-            raise CheckpointMismatch(ck, ckeys, meta.get("config_hash"), chash, note)
+            if ckeys or note != _SAME_VALUES:  # (an older version's hash of the same configuration resumes)
+                raise CheckpointMismatch(ck, ckeys, meta.get("config_hash"), chash, note)
     return RunDirPlan(p, "resume", keys, state)

@@ -178,3 +178,19 @@ def test_meta_that_is_not_json_serialisable(tmp_path):
     with pytest.raises(TypeError):
         save_checkpoint(tmp_path, s, {}, keep=1)
     assert list_checkpoints(tmp_path) == []
+
+
+def test_an_older_versions_hash_of_the_same_configuration_resumes(tmp_path):
+    """A checkpoint of an older dynfrac: another hash scheme, and a configuration without a key added since
+    (model.mass, whose default is the old behaviour). Read today it equals the current configuration key for
+    key, so it resumes (with a note); a configuration that really differs is still refused."""
+    from dynfrac.config import config_to_toml
+
+    a = Config()
+    old = "\n".join(ln for ln in config_to_toml(a).splitlines() if not ln.startswith("mass"))
+    assert "mass" not in old
+    save_checkpoint(tmp_path, _state(100), {"config_hash": "0" * 16, "config_toml": old}, keep=2, config=a)
+    res = load_latest_checkpoint(tmp_path, expected_config=a)
+    assert res.state.step == 100 and any("older dynfrac" in m for m in res.report)
+    with pytest.raises(CheckpointMismatch):
+        load_latest_checkpoint(tmp_path, expected_config=load_config(None, ["model.beta=2.8"]))
