@@ -360,6 +360,7 @@ def plan_run_dir(path: str | Path, config, *, resume: bool = False, force: bool 
     rd = RunDirectory(p)
     state = _run_state(rd)
     chash = config_hash(config)
+    old = None
     try:
         old = load_config(rd.config)
         keys = diff_configs(old, config, hashed_only=True) if config_hash(old) != chash else []
@@ -378,6 +379,12 @@ def plan_run_dir(path: str | Path, config, *, resume: bool = False, force: bool 
             raise ConfigMismatch(p, keys, hint=f"the run there is {state}; use --force to move it aside and start "
                                                "over, or choose a new --out directory")
         return RunDirPlan(p, "restart", keys, state)
+    if not same and old is not None and float(old.time.dt) != float(config.time.dt):
+        # not even with --force: the run's clock is t = step · Δt (kernels.Clock), so every later row, snapshot
+        # and speed would be at the wrong time
+        raise RunDirRefused(p, f"time.dt: the run was made with Δt = {float(old.time.dt):.6g}, not "
+                               f"{float(config.time.dt):.6g}; a run cannot change its time step on resume "
+                               "(t = step · Δt), not even with --force — start a new run (a new --out directory)")
     if not same and not force:
         raise ConfigMismatch(p, keys, hint="use --resume --force to continue with the new configuration, "
                                            "or a new --out directory")

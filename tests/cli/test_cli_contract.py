@@ -128,6 +128,18 @@ def test_resume_with_a_different_configuration_is_refused_before_writing(run_cop
     assert tree(run_copy) == before
 
 
+def test_resume_with_another_time_step_is_refused_even_with_force(run_copy, capsys):
+    """t = step · Δt: resuming a run at another Δt would put every later row at the wrong time (seen: a resumed
+    run's speed came out −0.01 c_s), so --resume refuses it whatever --force says, before writing anything."""
+    before = tree(run_copy)
+    for extra in ([], ["--force"]):
+        r = cli(capsys, "run", "--resume", run_copy, "--set", "time.dt=0.0004", *extra)
+        assert r.returncode == 2, r.stderr
+        (line,) = r.stderr.strip().splitlines()
+        assert "time.dt" in line and "0.0008" in line and "0.0004" in line and "not even with --force" in line
+        assert tree(run_copy) == before
+
+
 def test_force_moves_the_old_run_aside_and_starts_clean(run_copy):
     (run_copy / "notes.txt").write_text("mine\n")  # something of the user's inside the old run
     before = tree(run_copy)
