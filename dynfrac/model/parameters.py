@@ -34,9 +34,6 @@ from .stability import SAFETY, auto_fraction, StabilityLimits, elastic_limit, li
 #: whatever Δt (validation/vanishing_mass.md: g_δ ≤ 3e-4 diverged at every Δt from 9e-5 to 3.2e-3). With
 #: ``mass = "element"`` the bound is ``MASSES["element"].g_delta_min`` (1e-4; validation/element_mass.md).
 G_DELTA_MIN = MASSES["nodal"].g_delta_min
-#: The mass floor whose light-mass limit bounds Δt with ``mass = "element"`` (that of g_δ = 1e-2, whatever g_δ:
-#: see ``ModelParameters.stability_limits``)
-ELEMENT_MASS_FLOOR = 1e-2 / (1.0 + 1e-2)
 
 
 class ParameterError(ValueError):
@@ -340,18 +337,13 @@ class ModelParameters:
         strains = (0.0, float(strain)) if strain else (0.0,)
         elastic = elastic_limit(self.physics.energy, spacing, strains, self.j_min, beeman_stability_constant())
         diffusion = spacing * spacing / (4.0 * self.chi * self.kappa)
-        if self.mass == "element" and self.kinetic != "one":
-            # A node's mass kin(mean g_e of its elements) and its stiffness Σ_e g_e k_e vanish together, so the
-            # linear lattice is as stable as the intact one (Gershgorin: ratio ≤ (1 + g_δ) × the intact node's).
-            # What limits Δt is nonlinear: nearly massless broken nodes flung by momentum conservation as their
-            # mass drops (validation/element_mass.md). Measured on the default strip at g_δ = 1e-4: the nodal
-            # light-mass limit at g_δ = 1e-2 (0.0169) is stable and 0.4× of it accurate; 1.9× of it is still
-            # stable, 4.8× blows up. That limit is the element mass's.
-            light = min(elastic, light_mass_limit(self.physics.energy, spacing, ELEMENT_MASS_FLOOR, strains,
-                                                  self.j_min, beeman_stability_constant()))
-        else:
-            light = min(elastic, light_mass_limit(self.physics.energy, spacing, self.mass_floor, strains,
-                                                  self.j_min, beeman_stability_constant()))
+        # The element mass takes the nodal light-mass limit too. Its linear lattice is as stable as the intact one
+        # (a node's mass and stiffness vanish together), but the broken nodes of the crack's band, flung by
+        # momentum conservation as their mass drops, need the step resolved as for the nodal mass: at g_δ = 1e-3
+        # the KKL H = 60 and 100ξ strips at 𝒲/Γ0 = 2.5 passed the 50 c_s runaway guard at 3.1× this limit's
+        # auto Δt and ran at 1× (validation/element_mass.md).
+        light = min(elastic, light_mass_limit(self.physics.energy, spacing, self.mass_floor, strains,
+                                              self.j_min, beeman_stability_constant()))
         return StabilityLimits(elastic, diffusion, light, int(phi_substeps))
 
     def auto_time_step(self, spacing: float, strain: float = 0.0) -> tuple[float, int]:
@@ -374,8 +366,15 @@ class ModelParameters:
         lim = self.stability_limits(spacing, strain, phi_substeps)
         _require(_finite(dt) and dt > 0.0, "time.dt", f"must be > 0, got {dt}")
         bound = safety * lim.dt_max
+        if self.mass == "element":  # its light-mass limit is the auto step's rule, not a linear stability bound
+            bound = safety * min(lim.elastic, lim.diffusion_substepped)
         if dt > bound:
             hint = ""
+            if self.mass == "element":
+                which = "elastic" if lim.elastic <= lim.diffusion_substepped else "diffusion"
+                raise ParameterError("time.dt", f"{dt:g} is unstable: must be in (0, {bound:.3g}] ({safety:g} × the "
+                                                f"{which} limit; mass 'element': elastic {lim.elastic:.3g}, diffusion "
+                                                f"{lim.diffusion_substepped:.3g})")
             if lim.binding() == "light_mass":
                 hint = " (raise model.g_delta or use kinetic = 'g_delta')" if self.mass_floor < 0.75 else ""
             elif lim.binding() == "diffusion":
