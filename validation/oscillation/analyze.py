@@ -197,10 +197,12 @@ def measure(run: Path) -> dict:
     # the package's state is used for tip-splitting only; straight/oscillating is decided here (above)
     split = (isinstance(state, str) and "split" in state) or x_split is not None
     state = "tip-split" if split else ("oscillating" if oscill else "straight")
+    if summ["status"] in ("runaway", "non-finite"):  # stopped by the run's guard: the state so far, and that
+        state = f"stopped ({summ['status']}) while {state}"
     return {
         "run": run.name, "energy": _get(cfg, "model", "energy", "neo-hookean"),
         "degradation": _get(cfg, "model", "degradation", "kkl"), "height": H, "width": W,
-        "w_over_gamma0": _get(cfg, "loading", "w_over_gamma0"), "g_delta": summ["model"]["g_delta"],
+        "w_over_gamma0": _get(cfg, "loading", "w_over_gamma0"), "g_delta": summ["model"]["g_delta"], "mass": summ["model"].get("mass", "nodal"),
         "noise": _get(cfg, "setup", "noise", 1e-6), "spacing": float(_get(cfg, "grid", "spacing", 0.2)),
         "behind_tip": float(_get(cfg, "damping", "behind_tip", 20.0)), "eta": float(_get(cfg, "damping", "eta", 0.05)),
         "dt": summ["time_step"]["dt"], "phi_substeps": summ["time_step"]["phi_substeps"],

@@ -1,10 +1,10 @@
 """Session-8 figures. Reads series/*.npz and results.json (written by analyze.py).
 
 ``element_mass_s8.png`` — the element-consistent mass (model.mass = "element") on the loads that tip-split with
-the nodal mass: the lateral tip path δy against x for ℓ = 0 (H = 60ξ at 𝒲/Γ0 = 1.6 and H = 100ξ at 1.4, g_δ = 10⁻⁴)
+the nodal mass: the lateral tip path δy against x for ℓ = 0 (H = 60ξ at W/Γ0 = 1.6 and H = 100ξ at 1.4, g_δ = 10⁻⁴)
 and KKL (H = 100ξ at 2.5, g_δ = 10⁻³, beside the nodal g_δ = 10⁻³ run), with the split positions of the nodal
 runs marked. ``kkl_H300_s8.png`` — the paper's Fig. 1 box (KKL neo-Hookean, H = 300ξ, W = 600ξ): v against d/H
-and the lab-frame tip path at 𝒲/Γ0 = 2.5 (session 7) and 3.0 (session 8).
+and the lab-frame tip path at W/Γ0 = 2.5 (session 7) and 3.0 (session 8).
 
 Usage: python validation/oscillation/figure_s8.py
 """
@@ -40,16 +40,17 @@ def _state(r) -> str:
 
 def element_figure(res: dict) -> None:
     panels = (
-        ("ℓ = 0 (linear, modified), H = W = 60ξ, 𝒲/Γ0 = 1.6",
-         [("ell0_H60_W1.6_el1e-4", "element, g_δ = 10⁻⁴, Δt = 1.42·10⁻² (auto)", "C0"),
+        ("ℓ = 0 (linear, modified), H = W = 60ξ, W/Γ0 = 1.6",
+         [("ell0_H60_W1.6_el1e-4", "element, g_δ = 10⁻⁴, Δt = 1.42·10⁻²", "C0"),
           ("ell0_H60_W1.6_el1e-4_dt3.6e-3", "element, g_δ = 10⁻⁴, Δt = 3.56·10⁻³", "C2")],
          [("ell0_H60_W1.6", "nodal, g_δ = 10⁻²"), ("ell0_H60_W1.6_gd1e-3", "nodal, g_δ = 10⁻³")]),
-        ("ℓ = 0 (linear, modified), H = W = 100ξ, 𝒲/Γ0 = 1.4",
-         [("ell0_H100_W1.4_el1e-4", "element, g_δ = 10⁻⁴", "C0")],
+        ("ℓ = 0 (linear, modified), H = W = 100ξ, W/Γ0 = 1.4",
+         [("ell0_H100_W1.4_el1e-4", "element, g_δ = 10⁻⁴, Δt = 1.42·10⁻²", "C0")],
          [("ell0_H100_W1.4", "nodal, g_δ = 10⁻²"), ("ell0_H100_W1.4_gd1e-3", "nodal, g_δ = 10⁻³")]),
-        ("KKL neo-Hookean, H = 100ξ, W = 200ξ, 𝒲/Γ0 = 2.5",
-         [("kkl_H100_W2.5_el1e-3", "element, g_δ = 10⁻³", "C0"), ("kkl_H100_W2.5_gd1e-3", "nodal, g_δ = 10⁻³", "C3")],
-         [("kkl_H100_W200", "nodal, g_δ = 10⁻²")]),
+        ("KKL neo-Hookean, H = 60ξ, W = 120ξ, W/Γ0 = 2.5 (Δt = 2.16·10⁻³ both)",
+         [("kkl_H60_W2.5_el1e-3_dt2.16e-3", "element, g_δ = 10⁻³", "C0"),
+          ("kkl_H60_W2.5_gd1e-3", "nodal, g_δ = 10⁻³", "C3")],
+         []),
     )
     fig, axes = plt.subplots(len(panels), 1, figsize=(9.5, 9.5))
     for ax, (title, runs, marks) in zip(axes, panels):
@@ -58,14 +59,19 @@ def element_figure(res: dict) -> None:
             if S is None:
                 ax.plot([], [], " ", label=f"{lab}: not recorded")
                 continue
-            ax.plot(S["x"], S["y"], lw=0.8, color=col, label=f"{lab}: {_state(r)}")
+            x, y = S["x"], S["y"]
+            if r and r.get("x_split"):  # after the fork the tracked tip flips between the branches: stop 5ξ on
+                keep = x <= r["x_split"] + 5.0
+                x, y = x[keep], y[keep]
+                ax.plot([r["x_split"]], [np.interp(r["x_split"], S["x"], S["y"])], "o", color=col, ms=4)
+            ax.plot(x, y, lw=0.8, color=col, label=f"{lab}: {_state(r)}")
         for k, (name, lab) in enumerate(marks):
             r = res.get(name)
             if r and r.get("x_split"):
                 ax.axvline(r["x_split"], color="0.4", ls=("--", ":")[k % 2], lw=0.9,
                            label=f"{lab}: split at x = {r['x_split']:.0f}ξ (no series kept)")
         ax.set(xlabel="x (ξ, lab frame)", ylabel="y_tip (ξ)", title=title)
-        ax.set_ylim(-6, 6)
+        ax.set_ylim(-3, 3)
         ax.legend(fontsize=7.5, loc="upper left")
     fig.tight_layout()
     fig.savefig(HERE / "element_mass_s8.png", dpi=110)
@@ -73,7 +79,7 @@ def element_figure(res: dict) -> None:
 
 def h300_figure(res: dict) -> None:
     fig, (a, b) = plt.subplots(2, 1, figsize=(9.5, 8.0))
-    for name, lab, col in (("kkl_H300_W2.5", "𝒲/Γ0 = 2.5 (session 7)", "k"), ("kkl_H300_W3.0", "𝒲/Γ0 = 3.0", "C3")):
+    for name, lab, col in (("kkl_H300_W2.5", "W/Γ0 = 2.5 (session 7)", "k"), ("kkl_H300_W3.0", "W/Γ0 = 3.0", "C3")):
         S, r = series(name), res.get(name)
         if S is None:
             continue
