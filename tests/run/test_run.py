@@ -155,7 +155,7 @@ def test_g_delta_below_the_minimum_names_the_field_and_the_bound(tmp_path):
     r = dynfrac("run", TINY, "--set", "model.g_delta=1e-9", "--out", tmp_path / "never", timeout=120)
     assert r.returncode == 2 and not (tmp_path / "never").exists()
     assert r.stderr.strip() == ("dynfrac: error: model.g_delta: 1e-09 is unstable at any time step: must be ≥ 0.001 "
-                                "with kinetic 'g_delta' (nearly massless broken nodes diverge; see "
+                                "with kinetic 'g_delta' and mass 'nodal' (nearly massless broken nodes diverge; see "
                                 "validation/vanishing_mass.md)")
 
 
