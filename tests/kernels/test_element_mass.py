@@ -229,3 +229,16 @@ def test_g_delta_floor_depends_on_the_mass():
         ModelParameters(mass="element", g_delta=5e-5)
     with pytest.raises(ParameterError, match="model.mass"):
         ModelParameters(mass="element", kinetic="g")
+
+
+def test_cpu_element_mass_split_into_calls_and_steppers_is_bitwise():
+    """40 steps in one call equal 15 + 25 steps by two separate steppers (what a resume does): the element
+    passes keep nothing between steps."""
+    params = _params()
+    s_a = make_stepper("cpu", params, AGRID, 2.4e-3, BCS[0], _damping(6), phi_substeps=3).step(_band_state(6), 40)
+    s_b = _band_state(6)
+    make_stepper("cpu", params, AGRID, 2.4e-3, BCS[0], _damping(6), phi_substeps=3).step(s_b, 15)
+    make_stepper("cpu", params, AGRID, 2.4e-3, BCS[0], _damping(6), phi_substeps=3).step(s_b, 25)
+    for k in FIELDS:
+        np.testing.assert_array_equal(getattr(s_a, k), getattr(s_b, k), err_msg=k)
+    assert s_a.step == s_b.step == 40
