@@ -85,12 +85,18 @@ def h300_figure(res: dict) -> None:
             continue
         end = f", to d/H = {r['d_over_H']:.2f}" if r else ""
         a.plot(S["d"], S["v"], color=col, lw=1.2, label=f"{lab}: {_state(r)}{end}")
-        b.plot(S["x"], S["y"], color=col, lw=0.8, label=lab)
+        x, y = S["x"], S["y"]
+        if r and r.get("x_split"):  # the tracked tip follows one branch after the fork: stop 5ξ on, mark the fork
+            keep = x <= r["x_split"] + 5.0
+            x, y = x[keep], y[keep]
+            b.plot([r["x_split"]], [np.interp(r["x_split"], S["x"], S["y"])], "o", color=col, ms=5)
+            lab += f" (fork at x = {r['x_split']:.0f}ξ; branches at ±13ξ 30ξ later)"
+        b.plot(x, y, color=col, lw=0.8, label=lab)
     a.axhline(0.92, color="0.3", ls="--", lw=0.8, label="paper: v_c ≈ 0.92 $c_s$")
     a.set(xlabel="d / H", ylabel="v / $c_s$ (4ξ/$c_s$ centred S–G)", ylim=(0.6, 1.0),
           title="The paper's Fig. 1 box: KKL neo-Hookean, H = 300ξ, W = 600ξ, g_δ = 10⁻², auto Δt")
     a.legend(fontsize=8, loc="lower right")
-    b.set(xlabel="x (ξ, lab frame)", ylabel="y_tip (ξ)", title="lab-frame tip path")
+    b.set(xlabel="x (ξ, lab frame)", ylabel="y_tip (ξ)", title="lab-frame tip path", ylim=(-3, 3))
     b.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     fig.savefig(HERE / "kkl_H300_s8.png", dpi=110)
