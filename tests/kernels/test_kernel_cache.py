@@ -55,3 +55,18 @@ def test_generated_module_binds_the_physics_and_changes_with_it(tmp_path, monkey
     m2 = kernel_module("cpu_kernels", energy="linear", degradation="kkl", kinetic="g_delta")
     assert m1 is not m2 and m1.__file__ != m2.__file__
     assert m1 is kernel_module("cpu_kernels", energy="linear", degradation="modified", kinetic="g_delta")
+
+
+def test_a_process_never_rereads_a_template_it_has_loaded(monkeypatch):
+    """A running process keeps the kernels it loaded: once ``kernel_module`` has returned a module, a later
+    call does not read the template again (a package replaced beside a running run once handed it a kernel of
+    another signature, and the run died)."""
+    from dynfrac.kernels import cache
+
+    m = kernel_module("observe_kernels", energy="linear", degradation="modified", kinetic="g_delta")
+
+    def reread(*a, **k):
+        raise AssertionError("template read again")
+
+    monkeypatch.setattr(cache, "_source", reread)
+    assert kernel_module("observe_kernels", energy="linear", degradation="modified", kinetic="g_delta") is m
