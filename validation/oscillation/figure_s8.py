@@ -79,7 +79,7 @@ def element_figure(res: dict) -> None:
 
 def h300_figure(res: dict) -> None:
     fig, (a, b) = plt.subplots(2, 1, figsize=(9.5, 8.0))
-    for name, lab, col in (("kkl_H300_W2.5", "W/Γ0 = 2.5 (session 7)", "k"), ("kkl_H300_W3.0", "W/Γ0 = 3.0", "C3")):
+    for name, lab, col in (("kkl_H300_W2.5", "W/Γ0 = 2.5 (sessions 7–8)", "k"), ("kkl_H300_W3.0", "W/Γ0 = 3.0", "C3")):
         S, r = series(name), res.get(name)
         if S is None:
             continue
