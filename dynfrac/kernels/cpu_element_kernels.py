@@ -107,8 +107,7 @@ def phi_euler_rows(src, dst, r0, r1, kap_rows, chidt, EN, V2D, e_c, g_delta, ih2
             lap = (np.float64(src[j, i + 1]) + np.float64(src[j, i - 1]) + np.float64(src[j + 1, i])
                    + np.float64(src[j - 1, i]) - 4.0 * p) * ih2
             dst[j, i] = phi_euler(p, chidt, phi_rate(kap, lap, dg, EN[j, i], dw, e_c, df, V2D[j, i]))
-        dst[j, 0] = column_rule(mirror_l, dst[j, 1], src[j, 0])
-        dst[j, nx - 1] = column_rule(mirror_r, dst[j, nx - 2], src[j, nx - 1])
+        _edge_columns(dst, src, j, mirror_l, mirror_r)
 
 
 @numba.njit(**_OPTS)
@@ -165,6 +164,14 @@ def _damp(v, eta_i, j, i, ih2):
                      + np.float64(v[j - 1, i]) - 4.0 * np.float64(v[j, i])) * ih2)
 
 
+@numba.njit(inline="always")
+def _edge_columns(new, old, j, mirror_l, mirror_r):
+    """Node row j's left/right columns of ``new`` by their rule (``stencil.column_rule``; ``old``: the held values)."""
+    k = new.shape[1] - 1
+    new[j, 0] = column_rule(mirror_l, new[j, 1], old[j, 0])
+    new[j, k] = column_rule(mirror_r, new[j, k - 1], old[j, k])
+
+
 @numba.njit(**_OPTS)
 def first_force(ux, uy, vx, vy, apx, apy, G1, F0, F1, Pxx, Pxy, Pyx, Pyy, eta, inv, ih2, dt, mirror_l, mirror_r,
                 ux1, uy1, ANX, ANY):
@@ -189,11 +196,8 @@ def first_force(ux, uy, vx, vy, apx, apy, G1, F0, F1, Pxx, Pxy, Pyx, Pyy, eta, i
             ANY[j, i] = any_
             ux1[j, i] = beeman_u(np.float64(ux[j, i]), vxi, anx, np.float64(apx[j, i]), dt, dt6)
             uy1[j, i] = beeman_u(np.float64(uy[j, i]), vyi, any_, np.float64(apy[j, i]), dt, dt6)
-        k = nx - 1
-        ux1[j, 0] = column_rule(mirror_l, ux1[j, 1], ux[j, 0])
-        uy1[j, 0] = column_rule(mirror_l, uy1[j, 1], uy[j, 0])
-        ux1[j, k] = column_rule(mirror_r, ux1[j, k - 1], ux[j, k])
-        uy1[j, k] = column_rule(mirror_r, uy1[j, k - 1], uy[j, k])
+        _edge_columns(ux1, ux, j, mirror_l, mirror_r)
+        _edge_columns(uy1, uy, j, mirror_l, mirror_r)
 
 
 @numba.njit(**_OPTS)
@@ -218,15 +222,10 @@ def second_force(vx, vy, apx, apy, G1, F0, F1, Pxx, Pxy, Pyx, Pyy, eta, inv, ih2
             aty = (_div(G1, Pyx, Pyy, j, i, inv) - rate * vyi) / f1 + _damp(vy, eta[i], j, i, ih2)
             vx1[j, i] = beeman_v(vxi, atx, ANX[j, i], np.float64(apx[j, i]), dt12)
             vy1[j, i] = beeman_v(vyi, aty, ANY[j, i], np.float64(apy[j, i]), dt12)
-        k = nx - 1
-        vx1[j, 0] = column_rule(mirror_l, vx1[j, 1], vx[j, 0])
-        vy1[j, 0] = column_rule(mirror_l, vy1[j, 1], vy[j, 0])
-        vx1[j, k] = column_rule(mirror_r, vx1[j, k - 1], vx[j, k])
-        vy1[j, k] = column_rule(mirror_r, vy1[j, k - 1], vy[j, k])
+        _edge_columns(vx1, vx, j, mirror_l, mirror_r)
+        _edge_columns(vy1, vy, j, mirror_l, mirror_r)
         for i in range(1, nx - 1):
             apx[j, i] = ANX[j, i]
             apy[j, i] = ANY[j, i]
-        apx[j, 0] = column_rule(mirror_l, apx[j, 1], apx[j, 0])
-        apy[j, 0] = column_rule(mirror_l, apy[j, 1], apy[j, 0])
-        apx[j, k] = column_rule(mirror_r, apx[j, k - 1], apx[j, k])
-        apy[j, k] = column_rule(mirror_r, apy[j, k - 1], apy[j, k])
+        _edge_columns(apx, apx, j, mirror_l, mirror_r)  # (fixed columns keep a_{n−1})
+        _edge_columns(apy, apy, j, mirror_l, mirror_r)
