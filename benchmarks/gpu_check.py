@@ -237,6 +237,30 @@ def main(argv=None) -> int:
             lines_check.append(f"| {k} | " + " | ".join(f"{check[n][0][k]:.2e}" for n in names) + " |")
         lines_check.append("| verdict | " + " | ".join(check[n][1] for n in names) + " |")
 
+    # --- 2b. the element-consistent mass (model.mass = "element", g_δ = 1e-3) against its CPU backend ----------
+    line_element = None
+    if left() > 60 or args.tiny:
+        from dynfrac.kernels.cpu_element import CpuElementStepper
+        from dynfrac.kernels.cuda_element import CudaElementStepper
+
+        pe = ModelParameters(energy="neo-hookean", degradation="kkl", kinetic="g_delta", mass="element", g_delta=1e-3)
+        lim = pe.stability_limits(grid.spacing)
+        dte = 0.9 * min(lim.elastic, lim.diffusion)
+        ne = check_steps if args.tiny else min(check_steps, 1000)
+        s0 = strip_state(grid, pe, np.float64)
+        t = time.perf_counter()
+        gpu = CudaElementStepper(pe, grid, dte, bcs, eta, block=block).step(s0.copy(), ne)
+        t_gpu = time.perf_counter() - t
+        OtherE = CpuElementStepper if against == "cpu" else ReferenceStepper
+        cpu = OtherE(pe, grid, dte, bcs, eta).step(s0.copy(), ne)
+        d = rel_diffs(gpu, cpu)
+        worst = max(d.values())
+        ok = gpu.is_finite() and worst <= args.tol
+        status = status if ok else 1
+        line_element = (f"CudaElementStepper vs {OtherE.__name__} (mass 'element', g_δ = 1e-3, Δt = {dte:.3g}), "
+                        f"{nx}×{ny}, {ne} steps, float64: max rel. diff {worst:.2e} — {'PASS' if ok else 'FAIL'}")
+        _log(f"check element mass: {line_element} (gpu {t_gpu:.1f} s incl. compile+transfers)")
+
     # --- 4. copy bandwidth -----------------------------------------------------
     bw = None
     if left() > 20 or args.tiny:
@@ -278,6 +302,8 @@ def main(argv=None) -> int:
         md.append(f"\nCudaStepper vs {Other.__name__}, {check_size[0]}×{check_size[1]} strip (mirror/fixed, damped), "
                   f"{check_steps} steps; max |gpu − cpu| / max |cpu| per field:\n")
         md += [ln + "\n" for ln in lines_check]
+    if line_element:
+        md.append(f"\n{line_element}.\n")
     if bw:
         md.append(f"\nDevice-to-device copy bandwidth: {bw / 1e9:.1f} GB/s (read + write).\n")
     if launch is not None:

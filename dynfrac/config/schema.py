@@ -149,10 +149,6 @@ class Config(BaseModel):
                 "setup.crack_width", f"must be > 0 and < grid.height/2 ({0.5 * H!r}), got {s.crack_width!r}"
             )
 
-        if self.model.mass == "element" and self.run.backend == "cuda":
-            raise ConfigError("model.mass", "'element' runs on backends cpu and reference (run.backend = 'cuda' has "
-                                            "the nodal mass only): must be 'nodal' with run.backend = 'cuda'")
-
         d = self.damping
         if not d.left_width + d.right_width < W:
             raise ConfigError(

@@ -76,11 +76,10 @@ def _reference(params, grid, dt, boundaries, damping, **kw):
 
 
 def _cuda(params, grid, dt, boundaries, damping, **kw):
-    if params.mass == "element":
-        raise BackendUnavailable("backend 'cuda' has the nodal mass only: model.mass = 'element' runs on backends "
-                                 "cpu and reference")
     try:
         from .cuda import CudaStepper
+        if params.mass == "element":  # its own kernels (dynfrac.kernels.cuda_element)
+            from .cuda_element import CudaElementStepper as CudaStepper  # noqa: F811
     except ImportError as exc:  # pragma: no cover - depends on the machine
         raise BackendUnavailable(f"backend 'cuda' is unavailable: {exc}") from exc
     return CudaStepper(params, grid, dt, boundaries, damping, **kw)

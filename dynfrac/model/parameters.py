@@ -132,7 +132,7 @@ MODEL_PARAMETERS: dict[str, ParamSpec] = {s.name: s for s in (
         "mass", "nodal",
         "Where the mass factor is evaluated: 'nodal' (f(φ_n) at each node, the paper's scheme) or 'element' "
         "(f of the mean g_e of the node's four elements, consistent with its stiffness: runs g_δ down to 1e-4; "
-        "backends cpu and reference).",
+        "every backend).",
         choices=MASSES,
     ),
     ParamSpec(

@@ -9,12 +9,13 @@ top edges are all exercised.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from dynfrac.testing.cudasim import last_json as _last_json, subprocess_env as _env
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -95,22 +96,6 @@ for (cid, energy, degr, kin, bcs, dtype, nx, ny, calls, block, tol, *sub) in jso
     out[cid] = res
 print(json.dumps(out))
 """
-
-
-def _env(sim: bool) -> dict:
-    env = dict(os.environ)
-    env.pop("NUMBA_ENABLE_CUDASIM", None)
-    if sim:
-        env["NUMBA_ENABLE_CUDASIM"] = "1"
-    env.setdefault("PYTHONWARNINGS", "ignore::DeprecationWarning")
-    return env
-
-
-def _last_json(stdout: str):
-    for line in reversed(stdout.strip().splitlines()):
-        if line.startswith("{"):
-            return json.loads(line)
-    raise AssertionError(f"no JSON in output:\n{stdout}")
 
 
 @pytest.fixture(scope="module")
