@@ -117,6 +117,19 @@ def ensure_available() -> None:
         )
 
 
+def check_state(s: State, shape: tuple[int, int]) -> np.dtype:
+    """The storage dtype of ``s`` (float32 or float64; TypeError otherwise); ValueError unless every field has
+    ``shape`` and that dtype."""
+    dtype = np.dtype(s.dtype)
+    if dtype not in (np.float32, np.float64):
+        raise TypeError(f"cuda backend: state dtype must be float32 or float64, got {dtype}")
+    for k in NODE_FIELDS + ("ax", "ay"):
+        a = getattr(s, k)
+        if a.shape != shape or a.dtype != dtype:
+            raise ValueError(f"state.{k}: expected {shape} {dtype}, got {a.shape} {a.dtype}")
+    return dtype
+
+
 # ---------------------------------------------------------------------------
 # kernels
 # ---------------------------------------------------------------------------
@@ -193,14 +206,7 @@ class CudaStepper(StepperBase):
 
     # -- device residency ----------------------------------------------------
     def _check(self, s: State) -> np.dtype:
-        dtype = np.dtype(s.dtype)
-        if dtype not in (np.float32, np.float64):
-            raise TypeError(f"cuda backend: state dtype must be float32 or float64, got {dtype}")
-        for k in NODE_FIELDS + ("ax", "ay"):
-            a = getattr(s, k)
-            if a.shape != self.grid.shape or a.dtype != dtype:
-                raise ValueError(f"state.{k}: expected {self.grid.shape} {dtype}, got {a.shape} {a.dtype}")
-        return dtype
+        return check_state(s, self.grid.shape)
 
     def upload(self, s: State) -> DeviceState:
         """Copy ``s`` to the device (one host→device transfer per array kind)."""

@@ -23,9 +23,8 @@ import numpy as np
 from ..model import ModelParameters
 from .cache import kernel_module
 from .common import MIRROR, Boundaries, Grid, State, StepperBase
-from .cuda import DEFAULT_BLOCK, check_block, cuda, ensure_available, simulator_enabled
+from .cuda import DEFAULT_BLOCK, NODE_FIELDS, check_block, check_state, cuda, ensure_available, simulator_enabled
 
-NODE_FIELDS = ("phi", "ux", "uy", "vx", "vy")
 _WORK = ("G0", "G1", "F0", "F1", "EN", "V2D", "ANX", "ANY")
 ROW_THREADS = 128
 
@@ -69,22 +68,12 @@ class CudaElementStepper(StepperBase):
         else:
             self._d_eta.copy_to_device(d)
 
-    def _check(self, s: State) -> np.dtype:
-        dtype = np.dtype(s.dtype)
-        if dtype not in (np.float32, np.float64):
-            raise TypeError(f"cuda backend: state dtype must be float32 or float64, got {dtype}")
-        for k in NODE_FIELDS + ("ax", "ay"):
-            a = getattr(s, k)
-            if a.shape != self.grid.shape or a.dtype != dtype:
-                raise ValueError(f"state.{k}: expected {self.grid.shape} {dtype}, got {a.shape} {a.dtype}")
-        return dtype
-
     def step(self, s: State, nsteps: int = 1) -> State:
         """Advance ``s`` by ``nsteps`` steps (one upload, ``nsteps`` steps on the device, one download into ``s``'s
         own arrays); returns ``s``."""
         if nsteps <= 0:
             return s
-        self._check(s)
+        check_state(s, self.grid.shape)
         ny, nx = self.grid.shape
         d = {k: cuda.to_device(getattr(s, k)) for k in NODE_FIELDS + ("ax", "ay")}
         nxt = {k: cuda.to_device(getattr(s, k)) for k in NODE_FIELDS}  # held rows/columns identical in both
