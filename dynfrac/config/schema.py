@@ -239,7 +239,8 @@ class Config(BaseModel):
                "chosen_by": "elastic" if lim.elastic <= lim.light_mass else "light_mass",
                "fraction_of_mechanical": self.time.dt / lim.mechanical}
         if out["rule"] == "auto":
-            out["auto_fraction"] = auto_fraction(self.model.energy)
+            params = self.model_params()
+            out["auto_fraction"] = auto_fraction(params.energy, params.mass, params.mass_floor)
         return out
 
     def expected_run_time(self) -> float:

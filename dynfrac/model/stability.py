@@ -41,14 +41,28 @@ SAFETY = 0.9
 #: tip-split ran at 0.9× and 0.8× and passed the accuracy criteria. Neo-Hookean — a 6ξ strip at 24 % grip
 #: strain blew up at 0.9× once a branch reached the grip row (ran at 0.81×); the KKL H = 60ξ, 𝒲/Γ0 = 3
 #: strip blew up in its branches after the tip-split at 0.8× and 0.59× (with 12–18 φ sub-steps too, so
-#: not the φ update) and ran at 0.44×: the broken material of a branch is compressed into the stiff
-#: J < J_min branch, which no load-time bound sees.
-AUTO_FRACTIONS = {"linear": 0.8, "neo-hookean": 0.4}
+#: not the φ update): the broken material of a branch is compressed into the stiff J < J_min branch, which
+#: no load-time bound sees, and how far that outruns the light-mass bound depends on the mass floor.
+#: Session 9, with the branches left to grow into the grips (d/H = 4, ≈ 80ξ past the fork): at g_δ = 10⁻²
+#: 0.5× ran on the KKL H = 60ξ strips at 𝒲/Γ0 = 2.65, 2.8 and 3 → 0.44× (0.88 of that; 3 φ sub-steps);
+#: at g_δ = 10⁻³ (𝒲/Γ0 = 2.8) 0.5× blew up at t = 147 in a branch, 0.44× and 0.4× ran → 0.4×.
+#: Keys: (energy, whether the mass floor is at least that of g_δ = 10⁻²).
+AUTO_FRACTIONS = {("linear", True): 0.8, ("linear", False): 0.8,
+                  ("neo-hookean", True): 0.44, ("neo-hookean", False): 0.4}
+#: the mass floor f_min = g_δ/(1 + g_δ) from which the larger neo-Hookean fraction holds
+HEAVY_FLOOR = 1e-2 / (1.0 + 1e-2)
+#: ``model.mass = "element"``: the fractions its runs were made, and pass, at (validation/element_mass.md)
+AUTO_FRACTIONS_ELEMENT = {"linear": 0.8, "neo-hookean": 0.4}
 
 
-def auto_fraction(energy: str) -> float:
-    """The fraction of the mechanical limit ``time.dt = "auto"`` takes for ``energy``."""
-    return AUTO_FRACTIONS.get(energy, min(AUTO_FRACTIONS.values()))
+def auto_fraction(energy: str, mass: str = "nodal", mass_floor: float = HEAVY_FLOOR) -> float:
+    """The fraction of the mechanical limit ``time.dt = "auto"`` takes for ``energy``, ``mass`` and the mass
+    floor f_min (``ModelParameters.mass_floor``); an energy not in the tables gets the smallest fraction."""
+    if mass == "element":
+        return AUTO_FRACTIONS_ELEMENT.get(energy, min(AUTO_FRACTIONS_ELEMENT.values()))
+    return AUTO_FRACTIONS.get((energy, mass_floor >= HEAVY_FLOOR * (1.0 - 1e-12)), min(AUTO_FRACTIONS.values()))
+
+
 #: largest φ sub-step ``time.phi_substeps = "auto"`` takes, ξ/c_s: forward Euler's error in φ, not its
 #: stability, sets it (validation/time_step.md: at β = 2.8 the tip drifted 1.1ξ over 60ξ of travel with
 #: φ steps of 0.016, 0.38ξ with 0.004; β = 0.28 and 2.8 both pass at 0.0023)

@@ -37,13 +37,18 @@ def test_defaults_are_the_documented_small_strip():
     assert c.model.energy == "neo-hookean" and c.model.degradation == "kkl" and c.model.kinetic == "g_delta"
     assert c.model.e_c == 0.1 and c.model.gamma0 is None and c.model.g_delta == 1e-2
     assert c.loading.w_over_gamma0 == 2.0 and c.loading.delta_y is None
-    # time.dt = "auto": 0.4 × the (strained) light-mass limit of g_δ = 1e-2 for the neo-Hookean energy,
-    # 3 φ sub-steps of ≤ 2.5e-3 (validation/time_step.md); 8.4 × the paper's 8e-4
+    # time.dt = "auto": 0.44 × the (strained) light-mass limit of g_δ = 1e-2 for the neo-Hookean energy,
+    # 3 φ sub-steps of ≤ 2.5e-3 (validation/time_step.md); 9.3 × the paper's 8e-4
     rep = c.time_step_report()
     assert rep["rule"] == "auto" and rep["chosen_by"] == "light_mass" and rep["light_mass"] < rep["elastic"]
-    assert rep["fraction_of_mechanical"] == pytest.approx(0.4) and rep["auto_fraction"] == 0.4
-    assert c.time.dt == pytest.approx(0.4 * rep["light_mass"], rel=1e-12)
-    assert c.time.dt == pytest.approx(6.756e-3, rel=1e-3) and c.time.phi_substeps == 3 and c.time.dt / 3 <= 2.5e-3
+    assert rep["fraction_of_mechanical"] == pytest.approx(0.44) and rep["auto_fraction"] == 0.44
+    assert c.time.dt == pytest.approx(0.44 * rep["light_mass"], rel=1e-12)
+    assert c.time.dt == pytest.approx(7.432e-3, rel=1e-3) and c.time.phi_substeps == 3 and c.time.dt / 3 <= 2.5e-3
+    # the element mass, and the nodal mass below g_δ = 1e-2 (whose branches blew up at 0.5 ×), keep 0.4 ×
+    # (validation/time_step.md, validation/element_mass.md)
+    for extra in (["model.mass=element"], ["model.g_delta=1e-3"]):
+        e = config_from_dict({}, extra).time_step_report()
+        assert e["auto_fraction"] == 0.4 and e["fraction_of_mechanical"] == pytest.approx(0.4), extra
     assert c.setup.kind == "strip" and c.setup.crack_length == 40.0 and c.setup.treadmill is True
     assert c.run.backend == "cpu" and c.run.dtype == "float64" and c.run.max_steps is None
     assert c.output.fields_every == "auto" and c.output.keep_checkpoints == 2
