@@ -24,7 +24,8 @@ STYLE = {"straight": ("o", "none", "tab:blue", "straight to d/H = 4"),
 def main() -> int:
     runs = [r for r in json.loads((HERE / "results.json").read_text())
             if r["energy"] == "neo-hookean" and r["degradation"] == "kkl" and not r.get("kick")
-            and r.get("noise", 1e-6) <= 1e-6 and r["g_delta"] in (0.01, 0.001)]
+            and r.get("noise", 1e-6) <= 1e-6 and r["g_delta"] in (0.01, 0.001)
+            and r.get("mass", "nodal") == "nodal"]  # (the element-mass runs: element_mass_s8.png)
     fig, ax = plt.subplots(figsize=(7.0, 4.6))
     seen = set()
     for r in runs:
