@@ -1,6 +1,6 @@
 """Session-9 figures. Reads series/*.npz and results.json (written by analyze.py).
 
-``kkl_H300_s9.png`` — the paper's Fig. 1 box (KKL neo-Hookean, H = 300ξ, W = 600ξ, g_δ = 10⁻²): v against d/H,
+``kkl_H300_dH4_s9.png`` — the paper's Fig. 1 box (KKL neo-Hookean, H = 300ξ, W = 600ξ, g_δ = 10⁻²): v against d/H,
 the lab-frame tip path and the tip-path spectrum over the saturated part, at W/Γ0 = 2.5 (sessions 7–9, to d/H = 4)
 and 3.0 (session 8). ``kkl_size_W2.5_s9.png`` — the size question at W/Γ0 = 2.5 (issue 12 item 2): v against d/H
 and the lateral tip path δy against travel/H for every recorded KKL 2.5 strip at g_δ = 10⁻² (H = 60ξ with
@@ -62,7 +62,7 @@ def h300_figure(res: dict) -> None:
           title="spectrum of the lateral tip path (5–40ξ band)")
     c.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
-    fig.savefig(HERE / "kkl_H300_s9.png", dpi=110)
+    fig.savefig(HERE / "kkl_H300_dH4_s9.png", dpi=110)
 
 
 def size_figure(res: dict) -> None:
