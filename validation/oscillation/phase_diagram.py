@@ -39,7 +39,7 @@ def main() -> int:
         if state == "unfinished":
             ax.annotate(f"d/H = {r['d_over_H']:.2f}", (x, r["w_over_gamma0"]), xytext=(-12, -16),
                         textcoords="offset points", fontsize=8)
-        if r["state"] == "oscillating" and r.get("v_c") and not small:
+        if r["state"] == "oscillating" and r.get("v_c") and not small and r["width"] == 2 * r["height"]:
             ax.annotate(f"{r['v_c']:.3f}", (x, r["w_over_gamma0"]), xytext=(8, -3),
                         textcoords="offset points", fontsize=8)
     if any(r["g_delta"] == 0.001 for r in runs):
@@ -47,7 +47,7 @@ def main() -> int:
     ax.plot([307, 307], [2.5, 3.0], "*", ms=13, color="k", label="paper (H = 300ξ): 2.5 oscillates, 3.0 oscillates → splits")
     ax.set_xlabel("strip height H (ξ), W = 2H")
     ax.set_ylabel("load W/Γ0 (strip energy density over Γ0)")
-    ax.set_xlim(40, 320)
+    ax.set_xlim(40, 330)
     ax.set_title("KKL neo-Hookean, β = 0.28, Δ = 0.2ξ, g_δ = 10⁻² (small markers: 10⁻³)\ncrack state by strip size and load", fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.6, 0.99))
