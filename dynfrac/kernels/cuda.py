@@ -130,6 +130,29 @@ def check_state(s: State, shape: tuple[int, int]) -> np.dtype:
     return dtype
 
 
+class DeviceDamping:
+    """The ``damping`` property of a cuda stepper: η per column, shape (nx,), kept on the host in ``_damping`` and
+    on the device in ``_d_eta`` (uploaded on first set, copied into on every later set: the run loop moves the
+    band every tick)."""
+
+    _d_eta = None
+
+    @property
+    def damping(self) -> np.ndarray:
+        return self._damping
+
+    @damping.setter
+    def damping(self, damping) -> None:
+        d = np.ascontiguousarray(damping, dtype=np.float64)
+        if d.shape != (self.grid.nx,):
+            raise ValueError(f"damping: expected shape ({self.grid.nx},), got {d.shape}")
+        self._damping = d
+        if self._d_eta is None:
+            self._d_eta = cuda.to_device(d)
+        else:
+            self._d_eta.copy_to_device(d)
+
+
 # ---------------------------------------------------------------------------
 # kernels
 # ---------------------------------------------------------------------------
@@ -162,7 +185,7 @@ class DeviceState:
         self.dissipated = dissipated  # host value at upload; the device part is added at download
 
 
-class CudaStepper(StepperBase):
+class CudaStepper(DeviceDamping, StepperBase):
     """Advance a ``State`` on a CUDA GPU (same arguments as ReferenceStepper/CpuStepper).
 
     Extra keyword: ``block`` = (bx, by) threads per block (bx·by a power of two; default 32 × 8).
@@ -178,31 +201,13 @@ class CudaStepper(StepperBase):
         ensure_available()
         self._init_common(params, grid, dt, boundaries, check_stability, phi_substeps)
         self.block = check_block(block)
-        damping = np.zeros(grid.nx) if damping is None else np.ascontiguousarray(damping, dtype=np.float64)
-        if damping.shape != (grid.nx,):
-            raise ValueError(f"damping: expected shape ({grid.nx},), got {damping.shape}")
-        self.damping = damping
+        self.damping = np.zeros(grid.nx) if damping is None else damping  # (uploads it: DeviceDamping)
         self.griddim = (math.ceil((grid.nx - 2) / self.block[0]), math.ceil((grid.ny - 2) / self.block[1]))
         self.nblocks = self.griddim[0] * self.griddim[1]
         cst = self.const.array(self.boundaries)
         self._sim = simulator_enabled()
-        self._d_eta = cuda.to_device(self._damping)
         self._d_cst = cuda.to_device(cst)
         self._launch: dict = {}
-
-    @property
-    def damping(self) -> np.ndarray:
-        return self._damping
-
-    @damping.setter
-    def damping(self, damping) -> None:
-        """Set η per column (the run loop moves the band every tick); re-uploaded to the device."""
-        d = np.ascontiguousarray(damping, dtype=np.float64)
-        if d.shape != (self.grid.nx,):
-            raise ValueError(f"damping: expected shape ({self.grid.nx},), got {d.shape}")
-        self._damping = d
-        if getattr(self, "_d_eta", None) is not None:
-            self._d_eta.copy_to_device(d)
 
     # -- device residency ----------------------------------------------------
     def _check(self, s: State) -> np.dtype:

@@ -23,13 +23,22 @@ import numpy as np
 from ..model import ModelParameters
 from .cache import kernel_module
 from .common import MIRROR, Boundaries, Grid, State, StepperBase
-from .cuda import DEFAULT_BLOCK, NODE_FIELDS, check_block, check_state, cuda, ensure_available, simulator_enabled
+from .cuda import (
+    DEFAULT_BLOCK,
+    NODE_FIELDS,
+    DeviceDamping,
+    check_block,
+    check_state,
+    cuda,
+    ensure_available,
+    simulator_enabled,
+)
 
 _WORK = ("G0", "G1", "F0", "F1", "EN", "V2D", "ANX", "ANY")
 ROW_THREADS = 128
 
 
-class CudaElementStepper(StepperBase):
+class CudaElementStepper(DeviceDamping, StepperBase):
     """Advance a ``State`` on a CUDA GPU with the element mass (same arguments as ``CudaStepper``; ``params.mass``
     must be 'element')."""
 
@@ -46,27 +55,11 @@ class CudaElementStepper(StepperBase):
         self.kernels = kernel_module("cuda_element_kernels", energy=params.energy, degradation=params.degradation,
                                      kinetic=params.kinetic)
         self._sim = simulator_enabled()
-        self._d_eta = None
+        self._work: dict | None = None
         self.damping = np.zeros(grid.nx) if damping is None else damping
         bx, by = self.block
         self._gn = (math.ceil(grid.nx / bx), math.ceil(grid.ny / by))  # node (and element) launches
         self._gr = (math.ceil(grid.ny / ROW_THREADS),)  # row launches
-
-    @property
-    def damping(self) -> np.ndarray:
-        return self._damping
-
-    @damping.setter
-    def damping(self, damping) -> None:
-        """η per column, shape (nx,) (moved by the run loop every tick); re-uploaded to the device."""
-        d = np.ascontiguousarray(damping, dtype=np.float64)
-        if d.shape != (self.grid.nx,):
-            raise ValueError(f"damping: expected shape ({self.grid.nx},), got {d.shape}")
-        self._damping = d
-        if self._d_eta is None:
-            self._d_eta = cuda.to_device(d)
-        else:
-            self._d_eta.copy_to_device(d)
 
     def step(self, s: State, nsteps: int = 1) -> State:
         """Advance ``s`` by ``nsteps`` steps (one upload, ``nsteps`` steps on the device, one download into ``s``'s
@@ -74,18 +67,10 @@ class CudaElementStepper(StepperBase):
         if nsteps <= 0:
             return s
         check_state(s, self.grid.shape)
-        ny, nx = self.grid.shape
         d = {k: cuda.to_device(getattr(s, k)) for k in NODE_FIELDS + ("ax", "ay")}
         nxt = {k: cuda.to_device(getattr(s, k)) for k in NODE_FIELDS}  # held rows/columns identical in both
-        w = {k: cuda.to_device(np.zeros((ny, nx))) for k in _WORK}
-        w["E"] = cuda.to_device(np.zeros((ny - 1, nx - 1)))
-        w["P"] = cuda.to_device(np.zeros((4, ny - 1, nx - 1)))
-        w["red"] = cuda.to_device(np.zeros((ny, 2)))
-        w["rmin"] = cuda.to_device(np.ones(ny))
-        w["band"] = cuda.to_device(np.zeros(3, np.int64))
-        w["total"] = cuda.to_device(np.zeros(1))
-        w["a"] = cuda.to_device(s.phi)
-        w["b"] = cuda.to_device(s.phi)
+        w = self._buffers(s)
+        w["total"].copy_to_device(np.zeros(1))
         for _ in range(int(nsteps)):
             self._one(d, nxt, w)
             for k in NODE_FIELDS:
@@ -95,6 +80,23 @@ class CudaElementStepper(StepperBase):
         s.dissipated += float(w["total"].copy_to_host()[0])
         s.step += int(nsteps)
         return s
+
+    def _buffers(self, s: State) -> dict:
+        """The device work arrays, allocated on the first call and kept (again when the state's dtype changes): every
+        entry is written by a step before it is read, but ``total``, which ``step`` zeroes."""
+        if self._work is None or self._work["a"].dtype != s.phi.dtype:
+            ny, nx = self.grid.shape
+            w = {k: cuda.to_device(np.zeros((ny, nx))) for k in _WORK}
+            w["E"] = cuda.to_device(np.zeros((ny - 1, nx - 1)))
+            w["P"] = cuda.to_device(np.zeros((4, ny - 1, nx - 1)))
+            w["red"] = cuda.to_device(np.zeros((ny, 2)))
+            w["rmin"] = cuda.to_device(np.ones(ny))
+            w["band"] = cuda.to_device(np.zeros(3, np.int64))
+            w["total"] = cuda.to_device(np.zeros(1))
+            w["a"] = cuda.to_device(s.phi)  # the φ sub-steps' pair (band rows loaded by ``band_load``)
+            w["b"] = cuda.to_device(s.phi)
+            self._work = w
+        return self._work
 
     def _one(self, d: dict, n: dict, w: dict) -> None:
         K, c, h, dt = self.kernels, self.const, self.grid.spacing, self.dt

@@ -9,14 +9,11 @@ on a three-row band, and steps split over calls.
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
-
 from pathlib import Path
 
 import pytest
 
-from dynfrac.testing.cudasim import last_json as _last_json, subprocess_env as _env
+from dynfrac.testing.cudasim import assert_matches_reference, run_script
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -97,13 +94,7 @@ print(json.dumps(out))
 
 @pytest.fixture(scope="module")
 def sim_results():
-    proc = subprocess.run([sys.executable, "-c", _SCRIPT, json.dumps(_CASES)], env=_env(True), cwd=ROOT,
-                          capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-4000:]
-    res = _last_json(proc.stdout)
-    if "skip" in res:
-        pytest.skip(res["skip"])
-    return res
+    return run_script(_SCRIPT, json.dumps(_CASES), ROOT, timeout=600)
 
 
 @pytest.mark.parametrize("case", _CASES, ids=[c[0] for c in _CASES])
@@ -111,12 +102,4 @@ def test_cuda_element_mass_matches_reference(sim_results, case):
     cid, calls, tol = case[0], case[7], case[9]
     r = sim_results[cid]
     assert r["type"] == "CudaElementStepper", "run.backend = 'cuda' with mass 'element' must use its own kernels"
-    assert r["step"][0] == r["step"][1] == 7 + sum(calls)
-    assert r["in_place"], "step() must write into the state's own arrays"
-    assert set(r["dtype"]) == {case[4]}
-    for k, (rel, moved) in r["fields"].items():
-        assert rel <= tol, f"{cid}: {k} differs by {rel:.3e} (relative to max |reference|)"
-    assert max(moved for _, moved in r["fields"].values()) > 1e-6, "the state did not evolve"
-    got, ref = r["dissipated"]
-    assert ref > 0.125, "no dissipation accumulated"
-    assert abs(got - ref) <= max(tol, 1e-12) * abs(ref)
+    assert_matches_reference(r, cid, tol, sum(calls), case[4])
