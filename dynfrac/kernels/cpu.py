@@ -107,8 +107,11 @@ class CpuStepper(StepperBase):
 
     def __init__(self, params: ModelParameters, grid: Grid, dt: float, boundaries: Boundaries | None = None,
                  damping: np.ndarray | None = None, check_stability: bool = True, nblocks: int | None = None,
-                 phi_substeps: int = 1):
+                 phi_substeps: int = 1, intact_rows: bool = True):
         self._init_common(params, grid, dt, boundaries, check_stability, phi_substeps)
+        #: take the φ = 1 constants on intact rows (``cpu_kernels._intact_phi_row``): the same bits, less
+        #: arithmetic; ``False`` evaluates every row in full (for tests and comparisons)
+        self.intact_rows = bool(intact_rows)
         self._cst = self.const.array(self.boundaries)  # the kernels' scalars, one array
         # the kernels of this physics combination, compiled once per machine (dynfrac.kernels.cache)
         self.kernels = kernel_module("cpu_kernels", energy=params.energy, degradation=params.degradation,
@@ -145,7 +148,13 @@ class CpuStepper(StepperBase):
             nr, nrs = scratch_rows(self.phi_substeps - 1)
             self._scratch = (np.zeros((self.nblocks, nr, w), s.dtype), np.zeros((self.nblocks, nrs, w), s.dtype),
                              np.zeros(ny))
+            self._fast = np.zeros(ny, np.int8)
         return self._spare, self._scratch
+
+    @property
+    def intact_rows_taken(self) -> int:
+        """Interior node rows whose φ update took the intact-row constants in the last sweep."""
+        return int(self._fast[1:-1].sum()) if self._scratch is not None else 0
 
     def allocated_bytes(self) -> int:
         """Bytes held by the stepper itself (spare buffers and scratch), excluding the state."""
@@ -180,7 +189,8 @@ class CpuStepper(StepperBase):
             for n in range(nsteps):
                 k_._sweep(s.phi, s.ux, s.uy, s.vx, s.vy, s.ax, s.ay,
                           sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"], etas, spans, self._cst, n > 0,
-                          self.nblocks, scr, scr_s, red, self.phi_substeps, rmin, self.phi_substeps > 1)
+                          self.nblocks, scr, scr_s, red, self.phi_substeps, rmin, self.phi_substeps > 1,
+                          self.intact_rows, self._fast)
                 self._swap(s, sp)
                 s.dissipated += float(red.sum()) * h2
                 s.step += 1

@@ -332,12 +332,81 @@ def _copy_row(src, r, dst, rd):
         dst[rd, i] = src[r, i]
 
 
+# --- intact rows ---------------------------------------------------------------
+# Where φ_c = 1 on a node row and its two neighbours (every column), g, f and the element g_e there are
+# their values at φ = 1, and — when the φ rate there cannot be negative — φ stays exactly 1. The sweep
+# then writes those constants instead of evaluating the degradation per node: the same bits as the
+# general stages (the constants come from the same functions, and sums of equal terms are formed in the
+# same order), a fraction of the arithmetic. Far from the crack this is every row.
+
+@numba.njit(**_HELP)
+def _intact_rates(g_delta, e_c):
+    """(mode, bound) of the φ = 1 rate G = κ∇²φ − g′(1)e − w′(1)e_c + ½f′(1)|v|² at a node whose
+    five-point neighbourhood is 1 (∇²φ = 0 exactly): mode 0 — G ≥ 0 whatever e and v (KKL: g′(1) = w′(1)
+    = f′(1) = 0), 1 — G ≥ 0 where e ≤ bound (e.g. the modified set: e ≤ e_c/4, less a relative 1e-12 for
+    the rounding of e's corner mean), 2 — never assumed."""
+    g1, dg1, w1, dw1 = degr_fn(1.0)
+    f1, df1 = kin_fn(g1, dg1, g_delta)
+    if not (dw1 <= 0.0 and df1 >= 0.0 and dg1 >= 0.0):
+        return 2, 0.0
+    if dg1 == 0.0:
+        return 0, 0.0
+    return 1, (-dw1 * e_c / dg1) * (1.0 - 1e-12)
+
+
+@numba.njit(**_HELP)
+def _stays_intact(rc0, q, ja, jb):
+    """Node row q's φ update takes the intact-row constants whatever e is (mode 0 of ``_intact_rates``):
+    an interior row off the sub-stepped band [ja, jb) with φ_c = 1 on it and both neighbours."""
+    ny = rc0.shape[0]
+    return (q >= 1 and q <= ny - 2 and not (q >= ja and q < jb)
+            and rc0[q - 1] == 1.0 and rc0[q] == 1.0 and rc0[q + 1] == 1.0)
+
+
+@numba.njit(fastmath={"nnan", "reassoc"}, **_HELP)
+def _rows_max(a, r1, r2, n):
+    """max of rows r1 and r2 of a over columns 0 … n−1."""
+    m = -np.inf
+    for i in range(n):
+        v1 = np.float64(a[r1, i])
+        v2 = np.float64(a[r2, i])
+        m = v1 if v1 > m else m
+        m = v2 if v2 > m else m
+    return m
+
+
+@numba.njit(**_HELP)
+def _intact_g_row(out, sga, sgb, sif, sge, g1, cf1, ginv, nx):
+    """``_elem_row``'s degradation part where node row m+1 is intact: g(1) → out[sgb], c/f(1) → out[sif]
+    (cf1 = c/f(1), formed as there), g_e/(2Δ) of the element row from node row m's g in out[sga]."""
+    for i in range(nx):
+        out[sgb, i] = g1
+        out[sif, i] = cf1
+    for i in range(nx - 1):
+        out[sge, i] = ginv * (out[sga, i] + out[sga, i + 1] + g1 + g1)
+
+
+@numba.njit(**_HELP)
+def _intact_phi_row(dst, rd, sc, sgl, sg2, sif2, srf, sge, g1, fi1, ginv, nx):
+    """``_phi_row`` on an intact node row whose φ stays 1: φ_{c+1} = 1 → dst[rd], g(1), 1/f(1) and a zero
+    rate/f → sc rows, a zero released energy → sc[_GR], g_e/(2Δ) of element row r−1 from node row r−1's g
+    in sc[sgl]."""
+    for i in range(nx):
+        dst[rd, i] = 1.0
+        sc[sg2, i] = g1
+        sc[sif2, i] = fi1
+        sc[srf, i] = 0.0
+        sc[_GR, i] = 0.0
+    for i in range(nx - 1):
+        sc[sge, i] = ginv * (sc[sgl, i] + sc[sgl, i + 1] + g1 + g1)
+
+
 # --- sweeps -------------------------------------------------------------------
 
 @numba.njit(**_OPTS)
 def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
            phi1, ux1, uy1, vx1, vy1,
-           etas, spans, cst, second, nblocks, scratch, scratch_s, red, k_sub, rmin, sub_on):
+           etas, spans, cst, second, nblocks, scratch, scratch_s, red, k_sub, rmin, sub_on, intact, fast):
     """One sweep: (φ_c, u_c, v_c partial if ``second`` else complete, a_{c−1})
     → (φ_{c+1}, u_{c+1}, v_{c+1} partial, a_c in place); red[r] = the energy row r's φ update released
     (``_booked_row``, Δ² aside); rmin[r]: min_row φ_c on entry, min_row φ_{c+1} on exit. With ``sub_on``
@@ -345,8 +414,10 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
     v_c frozen), in the sweep itself: sub-step s of row k − s + 1 at row k, so the stages
     that need φ_{c+1} run L = k_sub − 1 rows behind the element rows (the sub-step lag; each block starts up
     to L rows early where the band crosses its lower edge, and evaluates the band's rows up to L above its
-    upper one). With ``sub_on`` the rows outside the band take one step without κ∇²φ. ``cst``: the step's
-    scalars (``StepConstants.array``)."""
+    upper one). With ``sub_on`` the rows outside the band take one step without κ∇²φ. With ``intact``,
+    rows where φ_c = 1 on the row and both neighbours take the constants of φ = 1 (``_intact_phi_row``,
+    ``_intact_g_row``; the same bits); fast[r] = 1 for the block rows whose φ update did. ``cst``: the
+    step's scalars (``StepConstants.array``)."""
     dt, h, kappa, chi, e_c, g_delta, j_min = cst[0], cst[1], cst[2], cst[3], cst[4], cst[5], cst[6]
     left, right = int(cst[7]), int(cst[8])
     ny, nx = phi0.shape
@@ -361,6 +432,15 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
     c5 = 5.0 * dt / 12.0
     hk = 0.5 * kappa * ih2
     ja, jb = _band_rows(rmin, sub_on)
+    rc0 = rmin.copy()  # min_row φ_c, for the intact rows (the blocks overwrite rmin with φ_{c+1}'s)
+    g1, dg1, w1, dw1 = degr_fn(1.0)
+    f1, df1 = kin_fn(g1, dg1, g_delta)
+    cf1 = c5 / f1
+    fi1 = 1.0 / f1
+    imode, ebound = _intact_rates(g_delta, e_c)
+    if not intact:
+        imode = 2
+    ginv4 = 0.25 * inv
     lag = k_sub - 1 if ja < jb else 0
     nq = lag + 3  # ring depths: Q and v_c (element / node rows)
     ne = lag + 2  # e (element rows)
@@ -383,6 +463,7 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
             continue
         sc = scratch[b]
         ss = scratch_s[b]
+        lastfast = False
         for i in range(nx):
             sc[_LX, i] = 0.0
             sc[_LY, i] = 0.0
@@ -406,8 +487,17 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
             if k <= j1 or k < jb:  # (above j1 only the band's rows, for their sub-steps)
                 # 1. e, P⁰ of element row k, g(φ_c) on node row k+1, g_e(φ_c) of element row k
                 if k <= ny - 2:
+                    g_intact = intact and rc0[k + 1] == 1.0
+                    # e of element row k is read by the φ updates of node rows k and k + 1 only: not
+                    # needed where both take the intact constants whatever e is
+                    need_e = not (imode == 0 and (k == 0 or _stays_intact(rc0, k, ja, jb))
+                                  and (k + 1 == ny - 1 or _stays_intact(rc0, k + 1, ja, jb)))
                     _elem_row(ux0, uy0, phi0, k, inv, j_min, g_delta, c5, sc, eo + k % ne, _Q + 4 * (k % nq),
-                              _G1 + k % 2, _G1 + (k + 1) % 2, _IF1 + (k + 1) % 2, _GE1 + k % 2, True, True)
+                              _G1 + k % 2, _G1 + (k + 1) % 2, _IF1 + (k + 1) % 2, _GE1 + k % 2, need_e,
+                              not g_intact)
+                    if g_intact:
+                        _intact_g_row(sc, _G1 + k % 2, _G1 + (k + 1) % 2, _IF1 + (k + 1) % 2, _GE1 + k % 2,
+                                      g1, cf1, ginv4, nx)
                 # 2. complete v_c on node row k
                 if second and k >= 1 and k <= ny - 2:
                     _complete_v(vx0, vy0, k, sc, _Q + 4 * ((k - 1) % nq), _Q + 4 * rv, _GE1 + (k - 1) % 2,
@@ -430,6 +520,7 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
             # 1/f and rate/f of it; g_e(φ_{c+1}) of element row q−1
             q = k - lag
             if q < j0 - 1:
+                lastfast = False
                 continue
             if q >= 1 and q <= ny - 2:
                 own = q >= j0 and q < j1
@@ -444,15 +535,31 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
                 twosrc = inband and lag > 0
                 kq = kappa if inband else kap_off
                 cq = chidt_k if inband else chidt
-                _phi_row(phi0, q, pb, rb, pc, rc, pa, ra, twosrc, sc, eo + (q - 1) % ne, eo + q % ne,
-                         ss, _VX + q % nq, vyo + q % nq, dst, rd, _G2 + (q - 1) % 2, _G2 + q % 2, _IF2 + q % 2,
-                         _RF + q % 2, _GE2 + (q - 1) % 2, left, right, kq, cq, e_c, g_delta, ih2, idt, inv)
+                # φ stays exactly 1 on an intact row (φ_c = 1 on rows q − 1 … q + 1) whose rate cannot be
+                # negative there (``_intact_rates``)
+                qfast = (imode < 2 and not inband and rc0[q - 1] == 1.0 and rc0[q] == 1.0 and rc0[q + 1] == 1.0
+                         and (imode == 0 or _rows_max(sc, eo + (q - 1) % ne, eo + q % ne, nx - 1) <= ebound))
+                if qfast:
+                    _intact_phi_row(dst, rd, sc, _G2 + (q - 1) % 2, _G2 + q % 2, _IF2 + q % 2, _RF + q % 2,
+                                    _GE2 + (q - 1) % 2, g1, fi1, ginv4, nx)
+                else:
+                    _phi_row(phi0, q, pb, rb, pc, rc, pa, ra, twosrc, sc, eo + (q - 1) % ne, eo + q % ne,
+                             ss, _VX + q % nq, vyo + q % nq, dst, rd, _G2 + (q - 1) % 2, _G2 + q % 2,
+                             _IF2 + q % 2, _RF + q % 2, _GE2 + (q - 1) % 2, left, right, kq, cq, e_c, g_delta,
+                             ih2, idt, inv)
                 if own:
-                    # φ_{c+1} of row q − 1: this block's (phi1), the halo row (ss[_PH]) or a held row (φ_c)
-                    b1, r1 = (phi1, q - 1) if q - 1 >= j0 else ((ss, _PH) if q - 1 >= 1 else (phi0, 0))
-                    red[q] = _booked_row(phi0, q, phi1, q, b1, r1, q == ny - 2, sc, hk)
-                    rmin[q] = _row_min(phi1, q)
+                    fast[q] = 1 if qfast else 0
+                    if qfast and lastfast:  # φ of rows q − 1, q unchanged: nothing released (as _booked_row)
+                        red[q] = 0.0
+                        rmin[q] = 1.0
+                    else:
+                        # φ_{c+1} of row q − 1: this block's (phi1), the halo row (ss[_PH]) or a held row (φ_c)
+                        b1, r1 = (phi1, q - 1) if q - 1 >= j0 else ((ss, _PH) if q - 1 >= 1 else (phi0, 0))
+                        red[q] = _booked_row(phi0, q, phi1, q, b1, r1, q == ny - 2, sc, hk)
+                        rmin[q] = _row_min(phi1, q)
+                lastfast = qfast
             else:
+                lastfast = False
                 _g_row(phi0, q, g_delta, sc, _G2 + q % 2, _IF2 + q % 2, 1.0)
                 if q >= j0:
                     _ge_row(sc, _G2 + (q - 1) % 2, _G2 + q % 2, _GE2 + (q - 1) % 2, nx, inv)
