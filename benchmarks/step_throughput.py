@@ -245,6 +245,23 @@ def peak_bytes(make, s: State, steps: int) -> int:
     return state_bytes + peak
 
 
+IN_CACHE_N = 64  # 64² nodes: the state, spare buffers and scratch (≈ 0.5 MB) fit in L2
+
+
+def in_cache_rate(p: ModelParameters, repeats: int) -> float:
+    """Node-steps/s of the cpu stepper on one thread, every row in full, on a grid that fits in L2
+    (float64, ``IN_CACHE_N``²): against the 1024² rate it tells arithmetic from DRAM traffic."""
+    grid, s, damping, bcs = realistic_state(IN_CACHE_N, np.float64)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        st = CpuStepper(p, grid, DT, bcs, damping, nblocks=1, intact_rows=False)
+        st.step(s, 20)
+        return grid.nodes / time_stepper(st, s, 200, repeats)
+    finally:
+        numba.set_num_threads(threads)
+
+
 def copy_size(quick: bool) -> tuple[int, int]:
     """(bytes per array, last-level cache bytes): 4 × the LLC, at least 1 GiB, at most 4 GiB (1 GiB quick)."""
     llc = last_level_cache_bytes()
@@ -312,6 +329,14 @@ def run(quick: bool) -> dict:
                     cpu1 = mk_cpu()
                     cpu1.step(s, 2)
                     res["cpu1"] = nodes / time_stepper(cpu1, s, CPU_STEPS, cpu_repeats)
+                    res["intact"] = cpu1.intact_rows_taken / (grid.ny - 2)
+                    if dtype == np.float64:
+                        # every row evaluated in full (no intact-row constants): what the path saves, and
+                        # the rate to hold against the in-cache one below
+                        full = CpuStepper(p, grid, DT, bcs, damping, intact_rows=False)
+                        sf = s0.copy()
+                        full.step(sf, 2)
+                        res["cpu1_full"] = nodes / time_stepper(full, sf, CPU_STEPS, cpu_repeats)
                 finally:
                     numba.set_num_threads(threads)
                 # reference
@@ -326,6 +351,8 @@ def run(quick: bool) -> dict:
                 res["cpu_frac"] = res["cpu"] * floor / bandwidth
                 res["ref_frac"] = res["ref"] * floor / bandwidth
                 rows.append(res)
+                if n == sizes[-1] and dtype == np.float64:
+                    info.setdefault("in_cache", {})[energy] = in_cache_rate(p, cpu_repeats)
                 print(f"{energy:11s} {n:4d}² {res['dtype']:7s}  reference {res['ref']:.3e}  cpu {res['cpu']:.3e} "
                       f"(1 thread {res['cpu1']:.3e}) node-steps/s  ({res['cpu_frac']:.0%} of floor, "
                       f"×{res['cpu'] / res['ref']:.0f}; {res['cpu_bpn']:.0f} B/node)", flush=True)
@@ -360,20 +387,32 @@ def markdown(result: dict) -> str:
         f"- physics: {PHYSICS} (g_δ = {info['g_delta']:g}); state: {STATE}",
         "",
         f"| energy | nodes | dtype | reference node-steps/s | cpu node-steps/s ({info['threads']} threads) "
-        "| cpu / reference | cpu % of floor | reference % of floor | cpu, 1 thread | cpu B/node | reference B/node |",
-        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| cpu / reference | cpu % of floor | reference % of floor | cpu, 1 thread | intact rows "
+        "| cpu, 1 thread, every row in full | cpu B/node | reference B/node |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
+        full = f"{r['cpu1_full']:.3g} (path ×{r['cpu1'] / r['cpu1_full']:.2f})" if "cpu1_full" in r else "–"
         lines.append(
             f"| {r['energy']} | {r['n']}² | {r['dtype']} | {r['ref']:.3g} | {r['cpu']:.3g} | "
             f"{r['cpu'] / r['ref']:.0f}× | {100 * r['cpu_frac']:.0f} % | {100 * r['ref_frac']:.1f} % | "
-            f"{r['cpu1']:.3g} | {r['cpu_bpn']:.0f} | {r['ref_bpn']:.0f} |")
+            f"{r['cpu1']:.3g} | {100 * r['intact']:.0f} % | {full} | {r['cpu_bpn']:.0f} | {r['ref_bpn']:.0f} |")
     lines += [
         "",
+        "intact rows: the share of interior node rows whose φ update took the φ = 1 constants in the last "
+        "timed step (`CpuStepper.intact_rows_taken`; the same bits as evaluating them in full). "
         "B/node: state + the stepper's spare buffers, scratch and temporaries (peak, traced with tracemalloc) "
         "per node; target ≤ 150 B/node in float64.",
-        END,
     ]
+    big = max(r["n"] for r in rows)
+    for energy, rate in info.get("in_cache", {}).items():
+        r = next(x for x in rows if x["energy"] == energy and x["n"] == big and x["dtype"] == "float64")
+        lines.append(
+            f"- in cache ({energy}, {IN_CACHE_N}² nodes, float64, 1 thread, every row in full, "
+            f"`step(state, 200)`): {rate:.3g} node-steps/s = ×{rate / r['cpu1_full']:.2f} the {big}² rate "
+            + ("(no faster in cache: the step is bound by its arithmetic, not by DRAM traffic)"
+               if rate / r["cpu1_full"] < 1.25 else "(faster in cache: DRAM traffic costs time here)"))
+    lines.append(END)
     return "\n".join(lines) + "\n"
 
 
