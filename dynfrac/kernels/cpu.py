@@ -44,6 +44,14 @@ force to finish (v_n is complete on entry) — and one lighter sweep
 (``_finish``) that completes v_{n+nsteps} in place, so that any split of the
 steps into calls gives bitwise the same states.
 
+Intact rows. Where φ_c = 1 on a node row and on both its neighbours (most of a strip: every row off
+the crack's band), g, 1/f and g_e there are those of φ = 1, and φ_{c+1} = 1 exactly wherever the φ rate
+cannot be negative — always for KKL (g′(1) = w′(1) = f′(1) = 0), and for the modified set where
+e ≤ e_c/4 on the row's elements (checked per row). The sweep then writes these constants instead of
+evaluating the degradation, the φ update, the released energy and (KKL) e per node: the same bits as the
+full evaluation (``intact_rows=False``; ``tests/kernels/test_intact_rows.py``), 1.2–1.5× less time per
+node-step on the benchmark strip (``benchmarks/RESULTS.md``).
+
 φ, u and v are double-buffered (so blocks never race), a is updated in
 place; the state's fields are swapped with the spare buffers every sweep.
 Arithmetic is float64 whatever the storage precision; the state is rounded

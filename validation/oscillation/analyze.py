@@ -85,9 +85,30 @@ def measure(run: Path) -> dict:
     xs = np.arange(x[keep][0] + 20.0, x[keep][-1], DX)  # the seed's first 20ξ (settling) left out
     ys = np.interp(xs, x[keep], y[keep])
     dy = ys - _running_median(ys, int(MEDIAN_SPAN / DX))
-    # a tip that leaves the crack line by more than 2ξ has split (its branches run off): measure before it
-    off = np.nonzero(np.abs(ys - np.median(ys[: max(10, ys.size // 10)])) > 2.0)[0]
-    x_split = float(xs[off[0]]) if off.size else None
+    # the split: where the package's branch finder (``dynfrac analyze``, on the last snapshot) sees two or
+    # more branches, at its split x. Otherwise a tip that left the crack line by more than 2ξ has split (its
+    # branches run off) — unless the snapshot's one branch ends within 5ξ of the line: then the excursion
+    # (``x_excursion``) was a short side branch or a wide swing of an oscillation, not a split. (The
+    # snapshot alone cannot say: the treadmill drops a fork that lies far behind the tip.) Measure before
+    # the split only.
+    from dynfrac.analysis import analyze_run
+
+    try:
+        an = analyze_run(run, figures=False)["analysis"]
+        state, pkg_split = an.get("state"), an.get("split")
+    except Exception as exc:  # a half-written run must not stop the table
+        state, pkg_split = f"unanalysed ({exc})", None
+    y_line = float(np.median(ys[: max(10, ys.size // 10)]))
+    off = np.nonzero(np.abs(ys - y_line) > 2.0)[0]
+    x_excursion = float(xs[off[0]]) if off.size else None
+    x_split = x_excursion
+    if isinstance(pkg_split, dict) and pkg_split.get("split") is not None:
+        sx = pkg_split.get("split_x")
+        tips = pkg_split.get("branch_tips") or []
+        if pkg_split["split"]:
+            x_split = float(sx) if sx is not None and np.isfinite(sx) else (x_excursion or float(xs[-1]))
+        elif len(tips) == 1 and abs(float(tips[0][1]) - y_line) <= 5.0:
+            x_split = None
     pre_split = None
     if x_split is not None:  # the growing oscillation before the split: A e^{σ s} sin(2π s/λ + ψ) + c
         seg = (xs >= x_split - 60.0) & (xs <= x_split - 1.0)
@@ -175,12 +196,6 @@ def measure(run: Path) -> dict:
                         "fit_rms": r, "response_max_abs": float(np.max(np.abs(yk))),
                         "decay_length": float(-1.0 / p[1]) if p[1] < 0 else None,
                         "peak_deflection": peak, "peak_at": float(sk[jpk]), "recovery_distance": rec}
-    from dynfrac.analysis import analyze_run
-
-    try:
-        state = analyze_run(run, figures=False)["analysis"].get("state")
-    except Exception as exc:  # a half-written run must not stop the table
-        state = f"unanalysed ({exc})"
     # the state label needs a size: a tenth of a grid spacing (below it the φ = ½ contour's sub-grid motion,
     # not a path), a growing or steady envelope and a spectral line standing 3× above the band's median
     line = spec.size > 0 and spec[j] > 3.0 * np.median(spec[(kk >= 1 / BAND[1]) & (kk <= 1 / BAND[0])])
@@ -195,7 +210,7 @@ def measure(run: Path) -> dict:
         lam_zc = float(2.0 * np.mean(np.diff(zc))) if zc.size > 3 else None
         osc = {"wavelength_zero_crossings": lam_zc, **onset(centres, amps, x, v)}
     # the package's state is used for tip-splitting only; straight/oscillating is decided here (above)
-    split = (isinstance(state, str) and "split" in state) or x_split is not None
+    split = x_split is not None or (pkg_split is None and isinstance(state, str) and "split" in state)
     state = "tip-split" if split else ("oscillating" if oscill else "straight")
     if summ["status"] in ("runaway", "non-finite"):  # stopped by the run's guard: the state so far, and that
         state = f"stopped ({summ['status']}) while {state}"
@@ -211,7 +226,7 @@ def measure(run: Path) -> dict:
         "v_end": float(np.mean(v[-nwin:])), "v_max": float(np.max(v[t > 20.0])) if (t > 20).any() else None,
         "wavelength": lam_spec if oscill else None, "amplitude": amp_late if oscill else None,
         "v_c": (osc or {}).get("v_at_onset"), "path_wavelength_late": lam_spec, "path_amplitude_late": amp_late,
-        "path_noise_floor": floor, "x_split": x_split, "pre_split": pre_split, "oscillation": osc, "path_growth_per_xi": growth, "kick": kick,
+        "path_noise_floor": floor, "x_split": x_split, "x_excursion": x_excursion, "pre_split": pre_split, "oscillation": osc, "path_growth_per_xi": growth, "kick": kick,
         "wall_s": summ.get("wall_seconds_total"), "c_R_prestretched": summ.get("c_R_prestretched"),
         "_series": dict(t=t, x=x, y=y, v=v, d=d, xs=xs, dy=dy, band=band, centres=centres, amps=amps,
                         kk=kk, spec=spec),
