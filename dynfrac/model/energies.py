@@ -29,14 +29,14 @@ def inv_j2(J, j_min):
     (fully broken) elements keep a finite energy instead of the divergence at
     J = −J_min.
     """
+    # one division serves both branches (1/J above J_min, 1/(J + J_min) below): where a vectorised loop
+    # evaluates every branch and selects, this halves the divisions (the same values either way)
+    r = 1.0 / (J if J >= j_min else (J + j_min if J >= 0.0 else 1.0))
+    r2 = r * r
     if J >= j_min:
-        r = 1.0 / J
-        r2 = r * r
         return r2, -2.0 * r2 * r
     if J >= 0.0:
-        s = 1.0 / (J + j_min)
-        s2 = s * s
-        return 8.0 * s2 - 1.0 / (j_min * j_min), -16.0 * s2 * s
+        return 8.0 * r2 - 1.0 / (j_min * j_min), -16.0 * r2 * r
     jm2 = 1.0 / (j_min * j_min)
     slope = -16.0 * jm2 / j_min
     return 7.0 * jm2 + slope * J, slope
