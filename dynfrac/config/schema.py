@@ -240,7 +240,7 @@ class Config(BaseModel):
                "fraction_of_mechanical": self.time.dt / lim.mechanical}
         if out["rule"] == "auto":
             params = self.model_params()
-            out["auto_fraction"] = auto_fraction(params.energy, params.mass, params.mass_floor)
+            out["auto_fraction"] = auto_fraction(params.energy, params.mass, params.mass_floor, params.degradation)
         return out
 
     def expected_run_time(self) -> float:

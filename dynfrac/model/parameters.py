@@ -347,14 +347,14 @@ class ModelParameters:
         return StabilityLimits(elastic, diffusion, light, int(phi_substeps))
 
     def auto_time_step(self, spacing: float, strain: float = 0.0) -> tuple[float, int]:
-        """(Δt, φ sub-steps) chosen by ``time.dt = "auto"``: ``auto_fraction(energy, mass, mass floor)`` × the mechanical limit
+        """(Δt, φ sub-steps) chosen by ``time.dt = "auto"``: ``auto_fraction(energy, mass, mass floor, degradation)`` × the mechanical limit
         (elastic, light mass), with enough φ sub-steps that Δt/k is within ``SAFETY`` × the diffusion
         limit and ``PHI_STEP_MAX`` (validation/time_step.md)."""
         lim = self.stability_limits(spacing, strain)
         if not lim.mechanical > 0.0:
             raise ParameterError("time.dt", "no explicit time step is stable: the light-mass limit is 0 (kinetic 'g' "
                                             "makes broken nodes massless); use kinetic = 'g_delta'")
-        dt = auto_fraction(self.energy, self.mass, self.mass_floor) * lim.mechanical
+        dt = auto_fraction(self.energy, self.mass, self.mass_floor, self.degradation) * lim.mechanical
         return dt, substeps_for(dt, lim.diffusion)
 
     def check_time_step(self, dt: float, spacing: float, safety: float = SAFETY, strain: float = 0.0,

@@ -53,14 +53,23 @@ AUTO_FRACTIONS = {("linear", True): 0.8, ("linear", False): 0.8,
 HEAVY_FLOOR = 1e-2 / (1.0 + 1e-2)
 #: ``model.mass = "element"``: the fractions its runs were made, and pass, at (validation/element_mass.md)
 AUTO_FRACTIONS_ELEMENT = {"linear": 0.8, "neo-hookean": 0.4}
+#: (energy, degradation) pairs whose runs need less than the tables above give (the smaller applies). The
+#: modified set with the neo-Hookean energy (ℓ > 0): its broken zone is wider than KKL's (w = 1 − φ breaks
+#: at e > e_c/4), and at 0.44× the H = 60ξ strip at 𝒲/Γ0 = 2.2 ran away (|v| = 1.4·10⁴ c_s at t = 74, in
+#: the broken rows below the tip) while 0.22× ran to its tip-split (session 10, validation/time_step.md).
+AUTO_FRACTIONS_PAIR = {("neo-hookean", "modified"): 0.22}
 
 
-def auto_fraction(energy: str, mass: str = "nodal", mass_floor: float = HEAVY_FLOOR) -> float:
-    """The fraction of the mechanical limit ``time.dt = "auto"`` takes for ``energy``, ``mass`` and the mass
-    floor f_min (``ModelParameters.mass_floor``); an energy not in the tables gets the smallest fraction."""
+def auto_fraction(energy: str, mass: str = "nodal", mass_floor: float = HEAVY_FLOOR,
+                  degradation: str = "kkl") -> float:
+    """The fraction of the mechanical limit ``time.dt = "auto"`` takes for ``energy``, ``mass``, the mass
+    floor f_min (``ModelParameters.mass_floor``) and ``degradation``; an energy not in the tables gets the
+    smallest fraction."""
     if mass == "element":
-        return AUTO_FRACTIONS_ELEMENT.get(energy, min(AUTO_FRACTIONS_ELEMENT.values()))
-    return AUTO_FRACTIONS.get((energy, mass_floor >= HEAVY_FLOOR * (1.0 - 1e-12)), min(AUTO_FRACTIONS.values()))
+        f = AUTO_FRACTIONS_ELEMENT.get(energy, min(AUTO_FRACTIONS_ELEMENT.values()))
+    else:
+        f = AUTO_FRACTIONS.get((energy, mass_floor >= HEAVY_FLOOR * (1.0 - 1e-12)), min(AUTO_FRACTIONS.values()))
+    return min(f, AUTO_FRACTIONS_PAIR.get((energy, degradation), f))
 
 
 #: largest φ sub-step ``time.phi_substeps = "auto"`` takes, ξ/c_s: forward Euler's error in φ, not its

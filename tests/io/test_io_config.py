@@ -49,6 +49,12 @@ def test_defaults_are_the_documented_small_strip():
     for extra in (["model.mass=element"], ["model.g_delta=1e-3"]):
         e = config_from_dict({}, extra).time_step_report()
         assert e["auto_fraction"] == 0.4 and e["fraction_of_mechanical"] == pytest.approx(0.4), extra
+    # the modified set with the neo-Hookean energy ran away at 0.44 × (validation/time_step.md, session 10);
+    # with the linear energy (ℓ = 0) it keeps 0.8 ×
+    m = config_from_dict({}, ["model.degradation=modified"]).time_step_report()
+    assert m["auto_fraction"] == 0.22 and m["fraction_of_mechanical"] == pytest.approx(0.22)
+    m = config_from_dict({}, ["model.degradation=modified", "model.energy=linear"]).time_step_report()
+    assert m["auto_fraction"] == 0.8
     assert c.setup.kind == "strip" and c.setup.crack_length == 40.0 and c.setup.treadmill is True
     assert c.run.backend == "cpu" and c.run.dtype == "float64" and c.run.max_steps is None
     assert c.output.fields_every == "auto" and c.output.keep_checkpoints == 2
