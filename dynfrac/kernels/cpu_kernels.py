@@ -492,12 +492,24 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
                     # needed where both take the intact constants whatever e is
                     need_e = not (imode == 0 and (k == 0 or _stays_intact(rc0, k, ja, jb))
                                   and (k + 1 == ny - 1 or _stays_intact(rc0, k + 1, ja, jb)))
-                    _elem_row(ux0, uy0, phi0, k, inv, j_min, g_delta, c5, sc, eo + k % ne, _Q + 4 * (k % nq),
-                              _G1 + k % 2, _G1 + (k + 1) % 2, _IF1 + (k + 1) % 2, _GE1 + k % 2, need_e,
-                              not g_intact)
+                    # (the flags as literals, one call each: a runtime flag inside the row loop costs ~1.4×)
+                    se, sq = eo + k % ne, _Q + 4 * (k % nq)
+                    sga, sgb, sif, sge = _G1 + k % 2, _G1 + (k + 1) % 2, _IF1 + (k + 1) % 2, _GE1 + k % 2
                     if g_intact:
-                        _intact_g_row(sc, _G1 + k % 2, _G1 + (k + 1) % 2, _IF1 + (k + 1) % 2, _GE1 + k % 2,
-                                      g1, cf1, ginv4, nx)
+                        if need_e:
+                            _elem_row(ux0, uy0, phi0, k, inv, j_min, g_delta, c5, sc, se, sq, sga, sgb, sif, sge,
+                                      True, False)
+                        else:
+                            _elem_row(ux0, uy0, phi0, k, inv, j_min, g_delta, c5, sc, se, sq, sga, sgb, sif, sge,
+                                      False, False)
+                        _intact_g_row(sc, sga, sgb, sif, sge, g1, cf1, ginv4, nx)
+                    else:
+                        if need_e:
+                            _elem_row(ux0, uy0, phi0, k, inv, j_min, g_delta, c5, sc, se, sq, sga, sgb, sif, sge,
+                                      True, True)
+                        else:
+                            _elem_row(ux0, uy0, phi0, k, inv, j_min, g_delta, c5, sc, se, sq, sga, sgb, sif, sge,
+                                      False, True)
                 # 2. complete v_c on node row k
                 if second and k >= 1 and k <= ny - 2:
                     _complete_v(vx0, vy0, k, sc, _Q + 4 * ((k - 1) % nq), _Q + 4 * rv, _GE1 + (k - 1) % 2,

@@ -56,8 +56,11 @@ AUTO_FRACTIONS_ELEMENT = {"linear": 0.8, "neo-hookean": 0.4}
 #: (energy, degradation) pairs whose runs need less than the tables above give (the smaller applies). The
 #: modified set with the neo-Hookean energy (ℓ > 0): its broken zone is wider than KKL's (w = 1 − φ breaks
 #: at e > e_c/4), and at 0.44× the H = 60ξ strip at 𝒲/Γ0 = 2.2 ran away (|v| = 1.4·10⁴ c_s at t = 74, in
-#: the broken rows below the tip) while 0.22× ran to its tip-split (session 10, validation/time_step.md).
-AUTO_FRACTIONS_PAIR = {("neo-hookean", "modified"): 0.22}
+#: the broken rows below the tip); at 0.33× 𝒲/Γ0 = 2.2, 2.4 and 2.8 ran to d/H = 4 or 60ξ past their
+#: tip-splits; at 2.2, 0.22× ran to 30ξ past its split and Δt = 8·10⁻⁴ past it (to t = 128, stopped by
+#: hand) → 0.3× (0.9 of 0.33, 0.68 of 0.44; session 10,
+#: validation/time_step.md item 6).
+AUTO_FRACTIONS_PAIR = {("neo-hookean", "modified"): 0.3}
 
 
 def auto_fraction(energy: str, mass: str = "nodal", mass_floor: float = HEAVY_FLOOR,

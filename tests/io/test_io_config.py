@@ -52,7 +52,7 @@ def test_defaults_are_the_documented_small_strip():
     # the modified set with the neo-Hookean energy ran away at 0.44 × (validation/time_step.md, session 10);
     # with the linear energy (ℓ = 0) it keeps 0.8 ×
     m = config_from_dict({}, ["model.degradation=modified"]).time_step_report()
-    assert m["auto_fraction"] == 0.22 and m["fraction_of_mechanical"] == pytest.approx(0.22)
+    assert m["auto_fraction"] == 0.3 and m["fraction_of_mechanical"] == pytest.approx(0.3)
     m = config_from_dict({}, ["model.degradation=modified", "model.energy=linear"]).time_step_report()
     assert m["auto_fraction"] == 0.8
     assert c.setup.kind == "strip" and c.setup.crack_length == 40.0 and c.setup.treadmill is True
