@@ -35,6 +35,9 @@ def _state(r) -> str:
     if r is None:
         return ""
     if r["state"] == "tip-split" and r.get("x_split"):
+        if r.get("wavelength") and r.get("amplitude"):  # measured by hand before the split (results.json)
+            return (f"oscillates (λ = {r['wavelength']:.1f}ξ, A ≈ {r['amplitude']:.1f}ξ), "
+                    f"then tip-split at x = {r['x_split']:.0f}ξ")
         return f"tip-split at x = {r['x_split']:.0f}ξ"
     if r["state"] == "oscillating" and r.get("wavelength"):
         return f"oscillating, λ = {r['wavelength']:.1f}ξ, A = {r['amplitude']:.2f}ξ"
@@ -83,7 +86,8 @@ def loads_figure(res: dict) -> Path:
     c.set_ylabel("envelope of δy, 5–40ξ band (ξ)")
     c.set_xlim(left=0.0)
     c.legend(fontsize=8, loc="upper left")
-    c.set_title("lateral envelope (20ξ windows): growth without saturation before every split", fontsize=9)
+    c.set_title("lateral envelope (20ξ windows): growing without saturation before the g_δ = 10⁻² splits, "
+                "saturating near 0.7ξ at g_δ = 10⁻³", fontsize=9)
     fig.tight_layout()
     out = HERE / "ell0_H200_loads_s10.png"
     fig.savefig(out, dpi=110)
