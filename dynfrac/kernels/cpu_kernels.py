@@ -363,16 +363,14 @@ def _stays_intact(rc0, q, ja, jb):
             and rc0[q - 1] == 1.0 and rc0[q] == 1.0 and rc0[q + 1] == 1.0)
 
 
-@numba.njit(fastmath={"nnan", "reassoc"}, **_HELP)
-def _rows_max(a, r1, r2, n):
-    """max of rows r1 and r2 of a over columns 0 … n−1."""
-    m = -np.inf
+@numba.njit(**_HELP)
+def _rows_exceed(a, r1, r2, n, bound):
+    """How many of rows r1, r2 of a (columns 0 … n−1) are not ≤ bound (NaN counts): an integer sum, which
+    vectorises (a running max is a chain of dependent selects, ≈ 2 ns per node-step here)."""
+    c = 0
     for i in range(n):
-        v1 = np.float64(a[r1, i])
-        v2 = np.float64(a[r2, i])
-        m = v1 if v1 > m else m
-        m = v2 if v2 > m else m
-    return m
+        c += (not (np.float64(a[r1, i]) <= bound)) + (not (np.float64(a[r2, i]) <= bound))
+    return c
 
 
 @numba.njit(**_HELP)
@@ -550,7 +548,7 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
                 # φ stays exactly 1 on an intact row (φ_c = 1 on rows q − 1 … q + 1) whose rate cannot be
                 # negative there (``_intact_rates``)
                 qfast = (imode < 2 and not inband and rc0[q - 1] == 1.0 and rc0[q] == 1.0 and rc0[q + 1] == 1.0
-                         and (imode == 0 or _rows_max(sc, eo + (q - 1) % ne, eo + q % ne, nx - 1) <= ebound))
+                         and (imode == 0 or _rows_exceed(sc, eo + (q - 1) % ne, eo + q % ne, nx - 1, ebound) == 0))
                 if qfast:
                     _intact_phi_row(dst, rd, sc, _G2 + (q - 1) % 2, _G2 + q % 2, _IF2 + q % 2, _RF + q % 2,
                                     _GE2 + (q - 1) % 2, g1, fi1, ginv4, nx)
