@@ -340,13 +340,11 @@ def _copy_row(src, r, dst, rd):
 # same order), a fraction of the arithmetic. Far from the crack this is every row.
 
 @numba.njit(**_HELP)
-def _intact_rates(g_delta, e_c):
+def _intact_rates(dg1, dw1, df1, e_c):
     """(mode, bound) of the φ = 1 rate G = κ∇²φ − g′(1)e − w′(1)e_c + ½f′(1)|v|² at a node whose
-    five-point neighbourhood is 1 (∇²φ = 0 exactly): mode 0 — G ≥ 0 whatever e and v (KKL: g′(1) = w′(1)
-    = f′(1) = 0), 1 — G ≥ 0 where e ≤ bound (e.g. the modified set: e ≤ e_c/4, less a relative 1e-12 for
-    the rounding of e's corner mean), 2 — never assumed."""
-    g1, dg1, w1, dw1 = degr_fn(1.0)
-    f1, df1 = kin_fn(g1, dg1, g_delta)
+    five-point neighbourhood is 1 (∇²φ = 0 exactly), from g′(1), w′(1), f′(1): mode 0 — G ≥ 0 whatever e
+    and v (KKL: g′(1) = w′(1) = f′(1) = 0), 1 — G ≥ 0 where e ≤ bound (e.g. the modified set: e ≤ e_c/4,
+    less a relative 1e-12 for the rounding of e's corner mean), 2 — never assumed."""
     if not (dw1 <= 0.0 and df1 >= 0.0 and dg1 >= 0.0):
         return 2, 0.0
     if dg1 == 0.0:
@@ -356,8 +354,9 @@ def _intact_rates(g_delta, e_c):
 
 @numba.njit(**_HELP)
 def _stays_intact(rc0, q, ja, jb):
-    """Node row q's φ update takes the intact-row constants whatever e is (mode 0 of ``_intact_rates``):
-    an interior row off the sub-stepped band [ja, jb) with φ_c = 1 on it and both neighbours."""
+    """Node row q is intact: an interior row off the sub-stepped band [ja, jb) with φ_c = 1 on it and both
+    neighbours (its φ update takes the constants of φ = 1 whatever e is in mode 0 of ``_intact_rates``, where
+    e ≤ the bound in mode 1)."""
     ny = rc0.shape[0]
     return (q >= 1 and q <= ny - 2 and not (q >= ja and q < jb)
             and rc0[q - 1] == 1.0 and rc0[q] == 1.0 and rc0[q + 1] == 1.0)
@@ -435,7 +434,7 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
     f1, df1 = kin_fn(g1, dg1, g_delta)
     cf1 = c5 / f1
     fi1 = 1.0 / f1
-    imode, ebound = _intact_rates(g_delta, e_c)
+    imode, ebound = _intact_rates(dg1, dw1, df1, e_c)
     if not intact:
         imode = 2
     ginv4 = 0.25 * inv
@@ -547,7 +546,7 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
                 cq = chidt_k if inband else chidt
                 # φ stays exactly 1 on an intact row (φ_c = 1 on rows q − 1 … q + 1) whose rate cannot be
                 # negative there (``_intact_rates``)
-                qfast = (imode < 2 and not inband and rc0[q - 1] == 1.0 and rc0[q] == 1.0 and rc0[q + 1] == 1.0
+                qfast = (imode < 2 and _stays_intact(rc0, q, ja, jb)
                          and (imode == 0 or _rows_exceed(sc, eo + (q - 1) % ne, eo + q % ne, nx - 1, ebound) == 0))
                 if qfast:
                     _intact_phi_row(dst, rd, sc, _G2 + (q - 1) % 2, _G2 + q % 2, _IF2 + q % 2, _RF + q % 2,
