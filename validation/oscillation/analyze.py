@@ -214,7 +214,7 @@ def measure(run: Path) -> dict:
     state = "tip-split" if split else ("oscillating" if oscill else "straight")
     if summ["status"] in ("runaway", "non-finite"):  # stopped by the run's guard: the state so far, and that
         state = f"stopped ({summ['status']}) while {state}"
-    return {
+    res = {
         "run": run.name, "energy": _get(cfg, "model", "energy", "neo-hookean"),
         "degradation": _get(cfg, "model", "degradation", "kkl"), "height": H, "width": W,
         "w_over_gamma0": _get(cfg, "loading", "w_over_gamma0"), "g_delta": summ["model"]["g_delta"], "mass": summ["model"].get("mass", "nodal"),
@@ -231,6 +231,9 @@ def measure(run: Path) -> dict:
         "_series": dict(t=t, x=x, y=y, v=v, d=d, xs=xs, dy=dy, band=band, centres=centres, amps=amps,
                         kk=kk, spec=spec),
     }
+    if state.startswith("tip-split") or (x_split is not None and "split" in state):
+        apply_split_episode(res, split_episode(xs, band, centres, amps, x, v, res["spacing"]))
+    return res
 
 
 NAMES = {"height": "H = {:g}ξ", "w_over_gamma0": "W/Γ0 = {:g}", "g_delta": "g_δ = {:g}", "noise": "noise {:g}ξ",
@@ -367,6 +370,50 @@ def onset(centres, amps, x, v) -> dict:
     return {"onset_x": x0, "v_at_onset": float(np.interp(x0, x, v)) if x0 is not None else None, "early_envelope": base}
 
 
+def split_episode(xs, band, centres, amps, x, v, spacing: float) -> dict | None:
+    """What came before a tip-split (the path cut 5ξ before the fork): the growth that the path ends with,
+    from its onset (``onset``) to the end, and whether it saturated first. The plateau is the run of envelope
+    windows (20ξ) from the first at ≥ ½ of the episode's largest to the end; the split came **from an
+    oscillation** when that plateau spans ≥ 3 windows (60ξ, ≈ 3–4 wavelengths), grows by less than 0.01/ξ (a
+    growth that has stopped: the runs that grow into their fork grow at 0.04–0.06/ξ) and its amplitude exceeds a
+    tenth of a grid spacing (the size rule of the state label), else **from a straight crack** (a deviation
+    that grew into the fork).
+    λ: twice the mean zero-crossing spacing of the band from 10ξ before the onset to the end. None when the
+    path has no growth to measure."""
+    on = onset(centres, amps, x, v)
+    if on["onset_x"] is None:
+        return None
+    e = centres >= on["onset_x"]
+    ce, ae = centres[e], np.maximum(amps[e], 1e-12)
+    if ae.size < 2:
+        return None
+    j0 = int(np.nonzero(ae >= 0.5 * ae.max())[0][0])
+    pc, pa = ce[j0:], ae[j0:]
+    m = xs >= on["onset_x"] - 10.0
+    zc = xs[m][1:][np.diff(np.sign(band[m])) != 0]
+    lam = float(2.0 * np.mean(np.diff(zc))) if zc.size > 3 else None
+    a_plat = float(np.median(pa))
+    g_plat = float(np.polyfit(pc, np.log(pa), 1)[0]) if pc.size >= 2 else None
+    osc = pc.size >= 3 and g_plat < 0.01 and a_plat > 0.1 * spacing and lam is not None
+    return {**on, "x_end": float(xs[-1]),
+            "growth_per_xi": float(np.polyfit(ce[: j0 + 1], np.log(ae[: j0 + 1]), 1)[0]) if j0 >= 1 else None,
+            "plateau_from": float(pc[0]), "plateau_windows": int(pc.size),
+            "plateau_growth_per_xi": g_plat,
+            "amplitude_plateau": a_plat, "amplitude_max": float(ae.max()), "wavelength_zero_crossings": lam,
+            "plateau_cycles": (float(xs[-1]) - float(pc[0])) / lam if lam else None,
+            "split_from": "oscillation" if osc else "straight"}
+
+
+def apply_split_episode(r: dict, ep: dict | None) -> None:
+    """Book ``split_episode`` in a result: ``pre_split_oscillation``, ``split_from``; where the split came
+    from an oscillation, its λ, plateau amplitude and onset speed are the run's ``wavelength``, ``amplitude``
+    and ``v_c`` (the paper's "oscillatory to tip-split" state)."""
+    r["pre_split_oscillation"] = ep
+    r["split_from"] = ep["split_from"] if ep else "straight"
+    if ep and ep["split_from"] == "oscillation":
+        r["wavelength"], r["amplitude"], r["v_c"] = ep["wavelength_zero_crossings"], ep["amplitude_plateau"], ep["v_at_onset"]
+
+
 def save_series(r: dict) -> None:
     SERIES.mkdir(exist_ok=True)
     np.savez_compressed(SERIES / f"{r['run']}.npz", **{k: np.asarray(v, np.float32) for k, v in r["_series"].items()})
@@ -409,6 +456,14 @@ def main(argv) -> int:
                     if old.get("oscillation"):  # the onset rule may have changed since it was measured
                         old["oscillation"].update(onset(ser["centres"], ser["amps"], ser["x"], ser["v"]))
                         old["v_c"] = old["oscillation"]["v_at_onset"]
+                    if (old.get("x_split") is not None and "split" in old["state"]
+                            and ser["xs"][-1] >= old["x_split"] - 10.0):  # as measure() does (where the recorded
+                        # series reaches the fork: session 9's KKL H = 200ξ series stops at an earlier excursion)
+                        old.pop("state_note", None)  # (hand entries of session 10 that the episode now measures)
+                        if (old.get("oscillation") or {}).get("amplitude_saturated") is not None:
+                            old["oscillation"] = None
+                        apply_split_episode(old, split_episode(ser["xs"], ser["band"], ser["centres"], ser["amps"],
+                                                               ser["x"], ser["v"], old.get("spacing", 0.2)))
                     results.append(old)
                 else:
                     old["_series"] = None
