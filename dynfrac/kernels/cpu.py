@@ -52,8 +52,14 @@ evaluating the degradation, the φ update, the released energy and (KKL) e per n
 full evaluation (``intact_rows=False``; ``tests/kernels/test_intact_rows.py``), 1.2–1.5× less time per
 node-step on the benchmark strip (``benchmarks/RESULTS.md``).
 
-φ, u and v are double-buffered (so blocks never race), a is updated in
-place; the state's fields are swapped with the spare buffers every sweep.
+φ is double-buffered (the state's φ array is swapped with one spare every
+sweep); u, v and a are updated in place. In place, a block must not overwrite
+u_c, v_c of a row its neighbour still reads: each block reads up to L + 2 rows
+beyond its edges, so the first force writes the L + 2 rows at each block edge
+to per-block rows (``dfr``) that a second parallel loop copies into place
+once every block is done; the other rows are written directly, with no
+write-allocate traffic of fresh arrays (1.07–1.11× on the 1024² benchmark,
+``benchmarks/RESULTS.md``) and 32 B/node less memory.
 Arithmetic is float64 whatever the storage precision; the state is rounded
 to it where the reference rounds it (φ_{n+1}, u_{n+1}, v_{n+1}, a_n) and so,
 in float32, are the partial Beeman sum of v kept between sweeps and the
@@ -70,8 +76,9 @@ source with NumPy's error model (no ZeroDivisionError checks, whose early
 exits keep LLVM from vectorising the loops that call them) and inlined; the
 arithmetic, and so every result, is that of the reference.
 
-Memory: 12 fields per node (96 B/node in float64: the 7 state fields and 5
-spare buffers) plus 38 + 10 L padded rows per block (``scratch_rows``).
+Memory: 8 fields per node (64 B/node in float64: the 7 state fields and the
+spare φ) plus 38 + 10 L padded rows per block (``scratch_rows``) and 8(L + 2)
+deferred rows per block.
 """
 from __future__ import annotations
 
@@ -147,7 +154,10 @@ class CpuStepper(StepperBase):
 
     def _buffers(self, s: State):
         if self._spare is None or self._spare["phi"].dtype != s.dtype or self._spare["phi"].shape != s.phi.shape:
-            self._spare = {k: np.empty_like(s.phi) for k in ("phi", "ux", "uy", "vx", "vy")}
+            # φ_{c+1} goes to a spare array (the sweep reads φ_c and φ_{c+1} of the rows around it); u and v are
+            # updated in place, with the rows at the block edges deferred (``_sweep``'s ``dfr``)
+            self._spare = {"phi": np.empty_like(s.phi),
+                           "dfr": np.zeros((self.nblocks, 4, 2 * (self.phi_substeps + 1), s.phi.shape[1]), s.dtype)}
         nx, ny = s.phi.shape[1], s.phi.shape[0]
         if (self._scratch is None or self._scratch[1].dtype != s.dtype
                 or self._scratch[0].shape[2] != _row_stride(nx, s.dtype.itemsize)
@@ -174,13 +184,11 @@ class CpuStepper(StepperBase):
         return n + 2 * self.damping.nbytes  # η and, during a step, η/Δ²
 
     def _swap(self, s: State, sp: dict) -> None:
-        new = (sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"])
-        sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"] = s.phi, s.ux, s.uy, s.vx, s.vy
-        s.phi, s.ux, s.uy, s.vx, s.vy = new
+        sp["phi"], s.phi = s.phi, sp["phi"]
 
     def step(self, s: State, nsteps: int = 1) -> State:
-        """Advance ``s`` by ``nsteps`` steps in place (its φ, u, v arrays are swapped with the
-        stepper's spare buffers; a is updated in place); returns ``s``."""
+        """Advance ``s`` by ``nsteps`` steps in place (u, v and a are updated in their arrays; the φ array
+        is swapped with the stepper's spare one each step); returns ``s``."""
         if nsteps <= 0:
             return s
         if s.phi.shape != (self.grid.ny, self.grid.nx):
@@ -195,10 +203,9 @@ class CpuStepper(StepperBase):
         done = 0
         try:
             for n in range(nsteps):
-                k_._sweep(s.phi, s.ux, s.uy, s.vx, s.vy, s.ax, s.ay,
-                          sp["phi"], sp["ux"], sp["uy"], sp["vx"], sp["vy"], etas, spans, self._cst, n > 0,
+                k_._sweep(s.phi, s.ux, s.uy, s.vx, s.vy, s.ax, s.ay, sp["phi"], etas, spans, self._cst, n > 0,
                           self.nblocks, scr, scr_s, red, self.phi_substeps, rmin, self.phi_substeps > 1,
-                          self.intact_rows, self._fast)
+                          self.intact_rows, self._fast, sp["dfr"])
                 self._swap(s, sp)
                 s.dissipated += float(red.sum()) * h2
                 s.step += 1

@@ -274,11 +274,11 @@ def _row_min(a, r):
     return m
 
 
-@numba.njit(**_HELP)
-def _first_force(sc, ql, qu, gl, gu, sif2, srf, vs, rvx, rvy, ux0, uy0, ax, ay, ux1, uy1, vx1, vy1, j, left,
+@numba.njit(inline="always", error_model="numpy")  # (inlined: in place, u0 is u1 to LLVM, see ``_sweep``)
+def _first_force(sc, ql, qu, gl, gu, sif2, srf, vs, rvx, rvy, ux0, uy0, ax, ay, ux1, uy1, vx1, vy1, j, jd, left,
                  right, dt, dt6, dt12):
-    """Node row j: a_c (first force) → a, u_{c+1} → u1, the partial Beeman sum of v_{c+1} → v1
-    (v_c in vs[rvx], vs[rvy])."""
+    """Node row j: a_c (first force) → a[j] (in place), u_{c+1} → u1[jd], the partial Beeman sum of v_{c+1}
+    → v1[jd] (v_c in vs[rvx], vs[rvy]; u_c from u0[j])."""
     nx = ux0.shape[1]
     for i in range(1, nx - 1):
         fi = sc[sif2, i]
@@ -292,17 +292,17 @@ def _first_force(sc, ql, qu, gl, gu, sif2, srf, vs, rvx, rvy, ux0, uy0, ax, ay, 
         any_ = _div(sc, ql + 2, qu + 2, gl, gu, i) * fi + ty
         apx = np.float64(ax[j, i])
         apy = np.float64(ay[j, i])
-        ux1[j, i] = beeman_u(np.float64(ux0[j, i]), vx, anx, apx, dt, dt6)
-        uy1[j, i] = beeman_u(np.float64(uy0[j, i]), vy, any_, apy, dt, dt6)
-        vx1[j, i] = beeman_v(vx, tx, anx, apx, dt12)  # ã's ∇·P(u_{c+1}) part: next sweep's _complete_v
-        vy1[j, i] = beeman_v(vy, ty, any_, apy, dt12)
+        ux1[jd, i] = beeman_u(np.float64(ux0[j, i]), vx, anx, apx, dt, dt6)
+        uy1[jd, i] = beeman_u(np.float64(uy0[j, i]), vy, any_, apy, dt, dt6)
+        vx1[jd, i] = beeman_v(vx, tx, anx, apx, dt12)  # ã's ∇·P(u_{c+1}) part: next sweep's _complete_v
+        vy1[jd, i] = beeman_v(vy, ty, any_, apy, dt12)
         ax[j, i] = anx
         ay[j, i] = any_
     for c, n, m in ((0, 1, left == MIRROR), (nx - 1, nx - 2, right == MIRROR)):  # column c, its neighbour n
-        ux1[j, c] = column_rule(m, ux1[j, n], ux0[j, c])
-        uy1[j, c] = column_rule(m, uy1[j, n], uy0[j, c])
-        vx1[j, c] = column_rule(m, vx1[j, n], vs[rvx, c])
-        vy1[j, c] = column_rule(m, vy1[j, n], vs[rvy, c])
+        ux1[jd, c] = column_rule(m, ux1[jd, n], ux0[j, c])
+        uy1[jd, c] = column_rule(m, uy1[jd, n], uy0[j, c])
+        vx1[jd, c] = column_rule(m, vx1[jd, n], vs[rvx, c])
+        vy1[jd, c] = column_rule(m, vy1[jd, n], vs[rvy, c])
         ax[j, c] = column_rule(m, ax[j, n], ax[j, c])
         ay[j, c] = column_rule(m, ay[j, n], ay[j, c])
 
@@ -324,6 +324,19 @@ def _band_rows(rmin, sub_on):
         return 0, 0
     ja, jb = max(1, lo - 1), min(ny - 1, hi + 2)
     return (ja, jb) if ja < jb else (0, 0)
+
+
+@numba.njit(**_HELP)
+def _edge_slot(j, j0, j1, nedge, nblocks):
+    """The slot of block row j in the block's deferred rows (``_sweep``): 0 … nedge − 1 for the first nedge rows
+    of [j0, j1), nedge … 2 nedge − 1 for the last nedge, −1 for the rows between (and with one block)."""
+    if nblocks <= 1:
+        return -1
+    if j < j0 + nedge:
+        return j - j0
+    if j >= j1 - nedge:
+        return nedge + j - (j1 - nedge)
+    return -1
 
 
 @numba.njit(**_HELP)
@@ -401,11 +414,10 @@ def _intact_phi_row(dst, rd, sc, sgl, sg2, sif2, srf, sge, g1, fi1, ginv, nx):
 # --- sweeps -------------------------------------------------------------------
 
 @numba.njit(**_OPTS)
-def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
-           phi1, ux1, uy1, vx1, vy1,
-           etas, spans, cst, second, nblocks, scratch, scratch_s, red, k_sub, rmin, sub_on, intact, fast):
+def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay, phi1,
+           etas, spans, cst, second, nblocks, scratch, scratch_s, red, k_sub, rmin, sub_on, intact, fast, dfr):
     """One sweep: (φ_c, u_c, v_c partial if ``second`` else complete, a_{c−1})
-    → (φ_{c+1}, u_{c+1}, v_{c+1} partial, a_c in place); red[r] = the energy row r's φ update released
+    → (φ_{c+1} in phi1; u_{c+1}, v_{c+1} partial and a_c in place); red[r] = the energy row r's φ update released
     (``_booked_row``, Δ² aside); rmin[r]: min_row φ_c on entry, min_row φ_{c+1} on exit. With ``sub_on``
     the band's node rows [ja, jb) (``_band_rows`` of rmin) take ``k_sub`` forward-Euler φ sub-steps (u_c,
     v_c frozen), in the sweep itself: sub-step s of row k − s + 1 at row k, so the stages
@@ -414,7 +426,13 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
     upper one). With ``sub_on`` the rows outside the band take one step without κ∇²φ. With ``intact``,
     rows where φ_c = 1 on the row and both neighbours take the constants of φ = 1 (``_intact_phi_row``,
     ``_intact_g_row``; the same bits); fast[r] = 1 for the block rows whose φ update did. ``cst``: the
-    step's scalars (``StepConstants.array``)."""
+    step's scalars (``StepConstants.array``).
+
+    u and v are updated in place (no write-allocate traffic of fresh arrays; the first force reads and writes
+    the same array, which LLVM vectorises without an overlap check). A block reads u_c, v_c of up to L + 2
+    rows beyond each edge of its own rows, so the L + 2 rows at each edge of a block, which its neighbours
+    read, are written to the block's slots of ``dfr`` (4 fields × 2(L + 2) rows × nx, per block) and copied
+    into place after every block has finished (a second parallel loop)."""
     dt, h, kappa, chi, e_c, g_delta, j_min = cst[0], cst[1], cst[2], cst[3], cst[4], cst[5], cst[6]
     left, right = int(cst[7]), int(cst[8])
     ny, nx = phi0.shape
@@ -439,6 +457,7 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
         imode = 2
     ginv4 = 0.25 * inv
     lag = k_sub - 1 if ja < jb else 0
+    nedge = lag + 2  # rows at each block edge that the neighbouring block reads (u_c, v_c): deferred
     nq = lag + 3  # ring depths: Q and v_c (element / node rows)
     ne = lag + 2  # e (element rows)
     eo = _Q + 4 * nq
@@ -447,9 +466,8 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
     kap_off = 0.0 if sub_on else kappa
     for b in prange(nblocks):
         if b == 0:
-            for src, dst in ((phi0, phi1), (ux0, ux1), (uy0, uy1), (vx0, vx1), (vy0, vy1)):
-                _copy_row(src, 0, dst, 0)
-                _copy_row(src, ny - 1, dst, ny - 1)
+            _copy_row(phi0, 0, phi1, 0)
+            _copy_row(phi0, ny - 1, phi1, ny - 1)
             red[0] = 0.0
             red[ny - 1] = 0.0
             rmin[0] = _row_min(phi1, 0)
@@ -576,9 +594,28 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay,
             j = q - 1
             if j >= j0:
                 _damping_row(ss, _VX, vyo, (j - 1) % nq, j % nq, q % nq, etas, spans, sc, _LX, _LY)
-                _first_force(sc, _Q + 4 * ((j - 1) % nq), _Q + 4 * (j % nq), _GE2 + (j - 1) % 2, _GE2 + j % 2,
-                             _IF2 + j % 2, _RF + j % 2, ss, _VX + j % nq, vyo + j % nq, ux0, uy0, ax, ay, ux1, uy1,
-                             vx1, vy1, j, left, right, dt, dt6, dt12)
+                ql_, qu_ = _Q + 4 * ((j - 1) % nq), _Q + 4 * (j % nq)
+                gl_, gu_, if_, rf_ = _GE2 + (j - 1) % 2, _GE2 + j % 2, _IF2 + j % 2, _RF + j % 2
+                slot = _edge_slot(j, j0, j1, nedge, nblocks)
+                if slot < 0:  # no other block reads row j: in place
+                    _first_force(sc, ql_, qu_, gl_, gu_, if_, rf_, ss, _VX + j % nq, vyo + j % nq, ux0, uy0, ax, ay,
+                                 ux0, uy0, vx0, vy0, j, j, left, right, dt, dt6, dt12)
+                else:  # a neighbour block reads u_c, v_c of row j: deferred
+                    db = dfr[b]
+                    _first_force(sc, ql_, qu_, gl_, gu_, if_, rf_, ss, _VX + j % nq, vyo + j % nq, ux0, uy0, ax, ay,
+                                 db[0], db[1], db[2], db[3], j, slot, left, right, dt, dt6, dt12)
+    if nblocks > 1:  # (after every block: the rows the blocks deferred, into place)
+        for b in prange(nblocks):
+            j0 = 1 + (b * nint) // nblocks
+            j1 = 1 + ((b + 1) * nint) // nblocks
+            db = dfr[b]
+            for j in range(j0, j1):
+                slot = _edge_slot(j, j0, j1, nedge, nblocks)
+                if slot >= 0:
+                    _copy_row(db[0], slot, ux0, j)
+                    _copy_row(db[1], slot, uy0, j)
+                    _copy_row(db[2], slot, vx0, j)
+                    _copy_row(db[3], slot, vy0, j)
 
 
 @numba.njit(**_OPTS)
