@@ -79,8 +79,9 @@ BEGIN, END = "<!-- step_throughput:begin -->", "<!-- step_throughput:end -->"
 
 # --- the benchmark state --------------------------------------------------------
 
-def realistic_state(n: int, dtype) -> tuple[Grid, State, np.ndarray, Boundaries]:
-    grid = Grid(n, n, SPACING)
+def realistic_state(n: int, dtype, grid: Grid | None = None) -> tuple[Grid, State, np.ndarray, Boundaries]:
+    """The benchmark state (``STATE``) on an n × n grid, or on ``grid``."""
+    grid = grid or Grid(n, n, SPACING)
     ny, nx = grid.shape
     y = (np.arange(ny) - (ny - 1) / 2)[:, None] * SPACING
     rng = np.random.default_rng(12345)
@@ -245,21 +246,29 @@ def peak_bytes(make, s: State, steps: int) -> int:
     return state_bytes + peak
 
 
-IN_CACHE_N = 64  # 64² nodes: the state, spare buffers and scratch (≈ 0.5 MB) fit in L2
+IN_CACHE_NX = 512    # row length (nodes) of both grids below, so the per-row overhead is the same in both
+IN_CACHE_NY = (24, 2048)  # rows: 24 (state, spare φ and scratch ≈ 1.2 MB: in L2) against 2048 (≈ 70 MB)
 
 
-def in_cache_rate(p: ModelParameters, repeats: int) -> float:
+def in_cache_rate(p: ModelParameters, repeats: int) -> tuple[float, float]:
     """Node-steps/s of the cpu stepper on one thread, every row in full, on a grid that fits in L2
-    (float64, ``IN_CACHE_N``²): against the 1024² rate it tells arithmetic from DRAM traffic."""
-    grid, s, damping, bcs = realistic_state(IN_CACHE_N, np.float64)
+    (``IN_CACHE_NX`` × 24 nodes, float64) and on one of the same row length that does not (× 2048 rows): their
+    ratio tells the time the step spends on memory traffic from the time of its arithmetic and per-row work
+    (a grid of shorter rows would mix in the per-row overhead, ≈ 1 µs per row)."""
     threads = numba.get_num_threads()
     numba.set_num_threads(1)
+    out = []
     try:
-        st = CpuStepper(p, grid, DT, bcs, damping, nblocks=1, intact_rows=False)
-        st.step(s, 20)
-        return grid.nodes / time_stepper(st, s, 200, repeats)
+        for ny in IN_CACHE_NY:
+            grid = Grid(IN_CACHE_NX, ny, SPACING)
+            _, s, damping, bcs = realistic_state(IN_CACHE_NX, np.float64, grid)
+            st = CpuStepper(p, grid, DT, bcs, damping, nblocks=1, intact_rows=False)
+            st.step(s, 5)
+            steps = max(5, int(2e7 // grid.nodes))
+            out.append(grid.nodes / time_stepper(st, s, steps, repeats))
     finally:
         numba.set_num_threads(threads)
+    return out[0], out[1]
 
 
 def copy_size(quick: bool) -> tuple[int, int]:
@@ -404,14 +413,12 @@ def markdown(result: dict) -> str:
         "B/node: state + the stepper's spare buffers, scratch and temporaries (peak, traced with tracemalloc) "
         "per node; target ≤ 150 B/node in float64.",
     ]
-    big = max(r["n"] for r in rows)
-    for energy, rate in info.get("in_cache", {}).items():
-        r = next(x for x in rows if x["energy"] == energy and x["n"] == big and x["dtype"] == "float64")
+    for energy, rates in info.get("in_cache", {}).items():
+        fast, slow = rates
         lines.append(
-            f"- in cache ({energy}, {IN_CACHE_N}² nodes, float64, 1 thread, every row in full, "
-            f"`step(state, 200)`): {rate:.3g} node-steps/s = ×{rate / r['cpu1_full']:.2f} the {big}² rate "
-            + ("(no faster in cache: the step is bound by its arithmetic, not by DRAM traffic)"
-               if rate / r["cpu1_full"] < 1.25 else "(faster in cache: DRAM traffic costs time here)"))
+            f"- in cache ({energy}, float64, 1 thread, every row in full, rows of {IN_CACHE_NX} nodes): "
+            f"{fast:.3g} node-steps/s on {IN_CACHE_NY[0]} rows (in L2) against {slow:.3g} on {IN_CACHE_NY[1]} rows, "
+            f"×{fast / slow:.2f} (the same arithmetic and per-row work; what differs is where the rows come from)")
     lines.append(END)
     return "\n".join(lines) + "\n"
 
