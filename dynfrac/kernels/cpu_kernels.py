@@ -597,6 +597,8 @@ def _sweep(phi0, ux0, uy0, vx0, vy0, ax, ay, phi1,
                 ql_, qu_ = _Q + 4 * ((j - 1) % nq), _Q + 4 * (j % nq)
                 gl_, gu_, if_, rf_ = _GE2 + (j - 1) % 2, _GE2 + j % 2, _IF2 + j % 2, _RF + j % 2
                 slot = _edge_slot(j, j0, j1, nedge, nblocks)
+                # (two calls rather than one with the destination chosen at run time: in the first, LLVM
+                # must see that u0 and u1 are one array, or its overlap check sends the loop to scalar code)
                 if slot < 0:  # no other block reads row j: in place
                     _first_force(sc, ql_, qu_, gl_, gu_, if_, rf_, ss, _VX + j % nq, vyo + j % nq, ux0, uy0, ax, ay,
                                  ux0, uy0, vx0, vy0, j, j, left, right, dt, dt6, dt12)

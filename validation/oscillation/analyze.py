@@ -231,7 +231,7 @@ def measure(run: Path) -> dict:
         "_series": dict(t=t, x=x, y=y, v=v, d=d, xs=xs, dy=dy, band=band, centres=centres, amps=amps,
                         kk=kk, spec=spec),
     }
-    if state.startswith("tip-split") or (x_split is not None and "split" in state):
+    if split:
         apply_split_episode(res, split_episode(xs, band, centres, amps, x, v, res["spacing"]))
     return res
 
